@@ -1,0 +1,135 @@
+"""The ``ancfgen`` command line: list, generate, show, check, demo.
+
+Errors are one clear line (``--debug`` shows the traceback). Generation reports progress on
+stderr; results go to stdout.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def _progress(msg: str) -> None:
+    print(f"  … {msg}", file=sys.stderr, flush=True)
+
+
+def default_generated_dir() -> Path | None:
+    """The source tree's generated/ (built-ins are regenerated there); None for an installed package."""
+    import ancfgen.generated as g
+    d = Path(g.__file__).resolve().parent
+    return d if (d.parent / "pyproject.toml").is_file() and (d.parent / "generator").is_dir() else None
+
+
+def cmd_list(args) -> int:
+    from ancfgen.runtime.element import Element, available
+    rows = []
+    for d in available():
+        e = Element(d)
+        rows.append({"name": e.name, "prototype": e.manifest["prototype"]["name"],
+                     "fem_dof": e.manifest["prototype"]["n_shape"], "ancf_dof": e.ndof, "m": e.m,
+                     "quadrature": {t.name: t.quadrature for t in e.terms}, "path": str(d)})
+    if args.json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return 0
+    print(f"{'element':<22}{'prototype':<22}{'FEM':>4}{'ANCF':>6}{'m':>3}  quadrature")
+    for r in rows:
+        q = "; ".join(f"{k}: {v}" for k, v in r["quadrature"].items())
+        print(f"{r['name']:<22}{r['prototype']:<22}{r['fem_dof']:>4}{r['ancf_dof']:>6}{r['m']:>3}  {q}")
+    return 0
+
+
+def cmd_generate(args) -> int:
+    from .pipeline import generate, write
+    from .registry import builtin_specs, load_file
+    builtins = builtin_specs()
+    jobs = []  # (spec, source, out_root)
+    targets = list(args.names)
+    if args.all:
+        targets += sorted(builtins)
+    if not targets:
+        raise SystemExit("ancfgen generate: name elements, a prototype file (.py), or --all")
+    for t in targets:
+        if t.endswith(".py") or Path(t).is_file():
+            if not args.out:
+                raise SystemExit(f"ancfgen generate {t}: give --out DIR for a user prototype "
+                                 "(generated files never go into the installed package)")
+            for spec in load_file(t):
+                jobs.append((spec, Path(t).name, Path(args.out)))
+        elif t in builtins:
+            out = Path(args.out) if args.out else default_generated_dir()
+            if out is None:
+                raise SystemExit("ancfgen generate: this is an installed package; give --out DIR")
+            spec, src = builtins[t]
+            jobs.append((spec, src, out))
+        else:
+            raise SystemExit(f"ancfgen generate: unknown element {t!r}; built-ins are {sorted(builtins)}, "
+                             "or pass a prototype file path ending in .py")
+    # Generate everything in memory first: a failure leaves every output folder as it was.
+    results = []
+    for spec, src, out in jobs:
+        t0 = time.perf_counter()
+        results.append((generate(spec, src, None if args.quiet else _progress), out, time.perf_counter() - t0))
+    for g, out, dt in results:
+        path = write(g, out)
+        ops = g.rendered.manifest["op_counts"]["jacobian"]
+        print(f"{g.spec.name}: {g.derivation.element.ndof} DOF, jacobian ops {ops['before_cse']} → {ops['after_cse']} "
+              f"after CSE, {dt:.2f} s → {path}")
+    return 0
+
+
+def cmd_show(args) -> int:
+    from ancfgen.runtime.element import load_element
+    e = load_element(args.name)
+    if args.c:
+        print(e.c_source, end="")
+    elif args.latex:
+        print(e.formulas, end="")
+    else:
+        print(e.summary())
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="ancfgen", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("list", help="list generated elements")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_list)
+    p = sub.add_parser("generate", help="generate built-in elements or a user prototype file")
+    p.add_argument("names", nargs="*", help="element names or prototype files (.py)")
+    p.add_argument("--all", action="store_true", help="all built-in elements")
+    p.add_argument("--out", help="output folder (default for built-ins: the source tree's generated/)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_generate)
+    p = sub.add_parser("show", help="summary, formulas or C source of an element")
+    p.add_argument("name")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--c", action="store_true", help="print the C source")
+    g.add_argument("--latex", action="store_true", help="print the formulas (Markdown + LaTeX)")
+    p.set_defaults(func=cmd_show)
+    for name, mod, helptext in [("demo", "ancfgen.runtime.demo", "run the examples and write plots"),
+                                ("check", "ancfgen.generator.check", "check the paper's invariants on an element")]:
+        p = sub.add_parser(name, help=helptext, add_help=False)
+        p.add_argument("rest", nargs=argparse.REMAINDER)
+        p.set_defaults(func=lambda a, mod=mod: __import__(mod, fromlist=["main"]).main(a.rest))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("ancfgen: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        from ancfgen.runtime.errors import AncfgenError
+        from .prototype import PrototypeError
+        if args.debug or not isinstance(exc, (AncfgenError, PrototypeError, OSError)):
+            raise
+        print(f"ancfgen: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,181 @@
+"""Stage 3 — exact symbolic derivation.
+
+From the transformed element:
+- constant blocks: M_FEM = ∫ρ s sᵀ, Q_FEM = ∫ρ s (per unit gravity), ∫s (line/pressure loads),
+  the conventional stiffness K_FEM (e.g. EI∫s''s''ᵀ); M_ANC = M_FEM ⊗ I_m and Q_ANC = Q_FEM ⊗ k
+  are formed in the kernels from these N×N and N blocks;
+- per energy term and quadrature point: the numeric shape-function tables B_d = D^d s(ξ_qp)
+  (expressions in the geometry parameters only);
+- per energy term: W_t(u), ∂W_t/∂u and ∂²W_t/∂u² as straight-line "blocks" that the optimiser
+  and the C emitter consume. Nothing here is simplified; these are the pre-CSE formulas.
+
+The chain rule to q is f = Σ_qp w J Σ_d B_dᵀ ∂W/∂u_d and K = Σ_qp w J Σ_{d,e} B_dᵀ ∂²W/∂u_d∂u_e B_e.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .domain import QuadraturePoint
+from .energy import EnergyTerm
+from .transform import AncfElement
+
+
+@dataclass
+class Assign:
+    """Straight-line assignments ``target = expr`` optimised together (one CSE scope)."""
+
+    targets: list[str]
+    exprs: list[sp.Expr]
+
+
+@dataclass
+class Guard:
+    """A hand-written guarded C statement (used where a formula has a removable 0/0)."""
+
+    target: str
+    c_code: str
+    doc: str
+
+
+@dataclass
+class DerivedTerm:
+    term: EnergyTerm
+    order: int
+    quadrature: list[QuadraturePoint]
+    tables: list[dict[tuple[int, ...], list[sp.Expr]]]  # qp → derivative order → D^d s_i at the point
+    u: sp.Matrix  # local quantities the term depends on (nu symbols)
+    e0: list[sp.Symbol]
+    blocks: dict[str, list]  # 'energy' | 'force' | 'jacobian' | 'measures' → [Assign | Guard]
+    W: sp.Expr  # pre-CSE energy density (for the formulas file)
+    gradient: sp.Matrix  # pre-CSE ∂W/∂u
+    hessian: sp.Matrix  # pre-CSE ∂²W/∂u²
+
+    @property
+    def nu(self) -> int:
+        return self.u.rows
+
+    @property
+    def nmeas(self) -> int:
+        return len(self.e0)
+
+
+@dataclass
+class Derivation:
+    element: AncfElement
+    params: list[sp.Symbol]  # kernel parameter order: geometry, material, density
+    M_FEM: sp.Matrix
+    Q_FEM: sp.Matrix  # ∫ρ s (multiply by the gravity vector: Q_ANC = Q_FEM ⊗ g)
+    load_shape: sp.Matrix  # ∫ s (multiply by a distributed load vector)
+    K_FEM: dict[str, sp.Matrix]
+    terms: list[DerivedTerm] = field(default_factory=list)
+
+    @property
+    def spec(self):
+        return self.element.spec
+
+    @property
+    def n_measures(self) -> int:
+        """Reference strain measures per element: Σ_t nqp_t · nmeas_t."""
+        return sum(len(t.quadrature) * t.nmeas for t in self.terms)
+
+
+def _upper(n: int) -> list[tuple[int, int]]:
+    return [(i, j) for i in range(n) for j in range(i, n)]
+
+
+def _derive_quadratic(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
+    e = sp.Matrix(term.measures)
+    r = e - sp.Matrix(e0)
+    D = term.stiffness
+    J = e.jacobian(u)
+    Dr = D * r
+    W = (r.T * D * r)[0, 0] / 2
+    g = J.T * Dr
+    H = J.T * D * J
+    for k in range(e.rows):
+        H += Dr[k] * sp.hessian(e[k], u)
+    nu = u.rows
+    up = _upper(nu)
+    blocks = {
+        "energy": [Assign(["Wqp"], [W])],
+        "force": [Assign([f"g[{i}]" for i in range(nu)], list(g))],
+        "jacobian": [Assign([f"g[{i}]" for i in range(nu)] + [f"H[{i}][{j}]" for i, j in up],
+                            list(g) + [H[i, j] for i, j in up])],
+        "measures": [Assign([f"e[{k}]" for k in range(e.rows)], list(e))],
+    }
+    return blocks, W, g, H
+
+
+def _derive_magnitude(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
+    """W = ½k(e − e0)² with e = √e2: ∂W/∂u = ½k(1 − e0/e)∇e2,
+    ∂²W/∂u² = ½k[(1 − e0/e)∇²e2 + (e0/e)/(2e2) ∇e2∇e2ᵀ]; e0/e is set to 0 when e0 = 0 (straight reference)."""
+    (e2,), (ref,) = term.measures, e0
+    k = term.stiffness[0, 0]
+    nu = u.rows
+    E2, ratio, kap = sp.Symbol("E2"), sp.Symbol("ratio"), sp.Symbol("kap")
+    G = sp.Matrix([sp.Symbol(f"G{i}") for i in range(nu)])
+    HH = {(i, j): sp.Symbol(f"HH{i}_{j}") for i, j in _upper(nu)}
+    grad_e2 = sp.Matrix([e2]).jacobian(u).T
+    hess_e2 = sp.hessian(e2, u)
+    up = _upper(nu)
+    ratio_guard = Guard("ratio", f"const double ratio = ({ref} == 0.0) ? 0.0 : {ref} / sqrt(E2);",
+                        "e0/e, zero for a straight reference (removes 0/0 at κ = 0)")
+    kap_guard = Guard("kap", f"const double kap = ({ref} == 0.0) ? 0.0 : sqrt(E2);", "e = √e2, needed only if e0 ≠ 0")
+    c = k * (1 - ratio) / 2
+    blocks = {
+        "energy": [Assign(["E2"], [e2]), kap_guard, Assign(["Wqp"], [k * (E2 - 2 * ref * kap + ref ** 2) / 2])],
+        "force": [Assign(["E2"] + [f"G{i}" for i in range(nu)], [e2] + list(grad_e2)), ratio_guard,
+                  Assign([f"g[{i}]" for i in range(nu)], [c * G[i] for i in range(nu)])],
+        "jacobian": [Assign(["E2"] + [f"G{i}" for i in range(nu)] + [f"HH{i}_{j}" for i, j in up],
+                            [e2] + list(grad_e2) + [hess_e2[i, j] for i, j in up]), ratio_guard,
+                     Assign([f"g[{i}]" for i in range(nu)] + [f"H[{i}][{j}]" for i, j in up],
+                            [c * G[i] for i in range(nu)]
+                            + [c * HH[i, j] + k * ratio / (4 * E2) * G[i] * G[j] for i, j in up])],
+        "measures": [Assign(["e[0]"], [sp.sqrt(e2)])],
+    }
+    # Pre-CSE formulas, as functions of u and e0 (for the formulas file and the reference evaluator).
+    e = sp.sqrt(e2)
+    W = k * (e - ref) ** 2 / 2
+    g = k * (1 - ref / e) / 2 * grad_e2
+    H = k * (1 - ref / e) / 2 * hess_e2 + k * ref / (4 * e ** 3) * grad_e2 * grad_e2.T
+    return blocks, W, g, H
+
+
+def derive(element: AncfElement) -> Derivation:
+    """All symbolic content of one ANCF element (exact; nothing simplified)."""
+    spec = element.spec
+    proto, energy = spec.prototype, spec.energy
+    dom = proto.domain
+    s = [sp.sympify(f) for f in proto.shape_functions]
+    N = len(s)
+    rho = energy.density
+
+    M = sp.Matrix(N, N, lambda i, j: rho * dom.integrate(s[i] * s[j]) if i <= j else 0)
+    M = M + M.T - sp.diag(*[M[i, i] for i in range(N)])
+    load = sp.Matrix([dom.integrate(si) for si in s])
+    K = {}
+    for name, (factor, rows, C) in energy.linear_stiffness.items():
+        R = [[sum(coef * dom.derivative(si, order) for coef, order in row) for si in s] for row in rows]
+        K[name] = sp.Matrix(N, N, lambda i, j: factor * dom.integrate(
+            sum(R[a][i] * C[a, b] * R[b][j] for a in range(len(rows)) for b in range(len(rows)))))
+
+    params = list(dom.geometry) + list(energy.material) + [rho]
+    deriv = Derivation(element, params, M, rho * load, load, K)
+
+    derivative_cache: dict[tuple[int, ...], list[sp.Expr]] = {}
+    for term in energy.terms:
+        order = spec.order(term.name)
+        qps = dom.quadrature(order)
+        for d in term.derivatives:
+            if d not in derivative_cache:
+                derivative_cache[d] = [sp.expand(dom.derivative(si, d)) for si in s]
+        tables = [{d: [sp.expand(dom.evaluate(f, qp.point)) for f in derivative_cache[d]] for d in term.derivatives}
+                  for qp in qps]
+        u = term.local_vector(energy.m)
+        e0 = term.reference_symbols()
+        derive_term = _derive_magnitude if term.kind == "magnitude" else _derive_quadratic
+        blocks, W, g, H = derive_term(term, u, e0)
+        deriv.terms.append(DerivedTerm(term, order, qps, tables, u, e0, blocks, W, g, H))
+    return deriv

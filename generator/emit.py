@@ -1,0 +1,292 @@
+"""Stage 5 — C emission through Jinja2 templates, plus the manifest and the formulas file.
+
+Everything is rendered in memory first and published as a whole directory, so a failed
+generation leaves ``generated/`` as it was. Output is deterministic: no dates, no absolute paths,
+no dict-order or hash-seed dependence.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+
+from .cprinter import ccode
+from .derive import Derivation, Guard
+from .energy import local_name
+from .optimize import OptimizedAssign, OptimizedTerm
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+KERNEL_KINDS = ("energy", "force", "jacobian", "measures")
+
+
+def _version() -> str:
+    from ancfgen import __version__
+    return __version__
+
+
+def _environment() -> jinja2.Environment:
+    try:
+        loader: jinja2.BaseLoader = jinja2.PackageLoader("ancfgen.templates", ".")
+    except (ImportError, ValueError):
+        loader = jinja2.FileSystemLoader(str(TEMPLATE_DIR))
+    return jinja2.Environment(loader=loader, undefined=jinja2.StrictUndefined, keep_trailing_newline=True,
+                              trim_blocks=True, lstrip_blocks=True, autoescape=False)
+
+
+def param_cname(sym: sp.Symbol) -> str:
+    return f"P_{sym.name}"
+
+
+def signatures(cname: str) -> dict[str, str]:
+    r = "const double *restrict"
+    w = "double *restrict"
+    return {
+        "energy": f"int n, {r} q, {r} e0, {r} par, {w} W",
+        "force": f"int n, {r} q, {r} e0, {r} par, {w} f",
+        "jacobian": f"int n, {r} q, {r} e0, {r} par, {w} f, {w} K",
+        "measures": f"int n, {r} q, {r} par, {w} meas",
+        "mass": f"int n, {r} par, {w} M",
+        "load": f"int n, {r} par, {r} p, {w} Q",
+        "shape": f"int npts, {r} xi, {r} pe, {w} s",
+    }
+
+
+KERNEL_FUNCS = {"energy": "energy", "force": "force", "jacobian": "force_jacobian", "measures": "measures",
+                "mass": "mass", "load": "distributed_load", "shape": "shape"}
+
+
+def _block_ctx(blocks, subs) -> list[dict]:
+    out = []
+    for b in blocks:
+        if isinstance(b, Guard):
+            out.append({"guard": True, "doc": b.doc, "code": b.c_code})
+        else:
+            # Named outputs (E2, G0, Wqp) become const locals; array outputs (g[0], H[0][1]) are stores.
+            out.append({"guard": False,
+                        "temps": [(str(s), ccode(e.xreplace(subs))) for s, e in b.temps],
+                        "outputs": [(("const double " if t.isidentifier() else "") + t, ccode(e.xreplace(subs)))
+                                    for t, e in b.outputs]})
+    return out
+
+
+def _free_names(blocks) -> set[str]:
+    names: set[str] = set()
+    for b in blocks:
+        if isinstance(b, OptimizedAssign):
+            for _, e in b.temps + b.outputs:
+                names |= {s.name for s in e.free_symbols}
+        else:
+            names |= set(b.c_code.replace("(", " ").replace(")", " ").replace(";", " ").split())
+    return names
+
+
+def _latex_symbol_names(deriv: Derivation) -> dict:
+    dim = deriv.spec.prototype.domain.dim
+    names = {}
+    for t in deriv.terms:
+        for d in t.term.derivatives:
+            for k in range(deriv.spec.m):
+                sym = sp.Symbol(f"{local_name(d)}{k}", real=True)
+                if dim == 1:
+                    names[sym] = r"r" + "'" * d[0] + "_{" + "xyz"[k] + "}"
+                else:
+                    sub = "".join(c * n for c, n in zip("xy", d))
+                    names[sym] = r"r_{" + sub + r"," + "xyz"[k] + "}"
+        for k, e in enumerate(t.e0):
+            names[e] = t.term.measure_names[k].replace("²", "^2").replace("ε", r"\varepsilon").replace("κ", r"\kappa") + "_0"
+    return names
+
+
+@dataclass
+class RenderedElement:
+    name: str
+    files: dict[str, str]  # file name → text
+    manifest: dict
+
+
+def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str) -> RenderedElement:
+    """Render the C source, header, manifest and formulas of one element (in memory)."""
+    spec = deriv.spec
+    el = deriv.element
+    proto, energy = spec.prototype, spec.energy
+    dom = proto.domain
+    cname = spec.name
+    N, m = proto.n, spec.m
+    subs = {p: sp.Symbol(param_cname(p)) for p in deriv.params}
+    params = [{"name": p.name, "cname": param_cname(p), "index": i} for i, p in enumerate(deriv.params)]
+
+    def names_in(exprs) -> set[str]:
+        out: set[str] = set()
+        for e in exprs:
+            out |= {s.name for s in sp.sympify(e).free_symbols}
+        return out
+
+    terms_ctx = []
+    offset = 0
+    for t, ot in zip(deriv.terms, optimized):
+        tables_c = [[[ccode(sp.sympify(v).xreplace(subs)) for v in qp_tab[d]] for d in t.term.derivatives]
+                    for qp_tab in t.tables]
+        weights_c = [ccode(sp.sympify(qp.weight).xreplace(subs)) for qp in t.quadrature]
+        table_params = names_in([v for qp_tab in t.tables for d in t.term.derivatives for v in qp_tab[d]]
+                                + [qp.weight for qp in t.quadrature])
+        local_names = [s.name for s in t.u]
+        e0_names = [s.name for s in t.e0]
+        unused = {}
+        for kind in KERNEL_KINDS:
+            used = _free_names(ot.kernels[kind])
+            cand = local_names + (e0_names if kind != "measures" else [])
+            unused[kind] = [nm for nm in cand if nm not in used]
+        terms_ctx.append({
+            "name": t.term.name, "kind": t.term.kind, "order": t.order, "nqp": len(t.quadrature),
+            "nd": len(t.term.derivatives), "nu": t.nu, "nmeas": t.nmeas, "offset": offset,
+            "quad_desc": dom.describe_quadrature(t.order),
+            "deriv_names": [local_name(d) for d in t.term.derivatives],
+            "tables": tables_c, "weights": weights_c, "table_params": table_params,
+            "local_names": local_names, "e0_names": e0_names, "unused": unused,
+            "W_text": f"W = ½ (e − e0)ᵀ D (e − e0), e = ({', '.join(t.term.measure_names)})"
+                      + (" with e = √(κ²)" if t.term.kind == "magnitude" else ""),
+            "blocks": {kind: _block_ctx(ot.kernels[kind], subs) for kind in KERNEL_KINDS},
+        })
+        offset += len(t.quadrature) * t.nmeas
+
+    mass = [(i, j, ccode(deriv.M_FEM[i, j].xreplace(subs))) for i in range(N) for j in range(i, N)]
+    load = [ccode(v.xreplace(subs)) for v in deriv.load_shape]
+    ref = sp.symbols(f"xi0:{dom.dim}")
+    shape_exprs = [sp.expand(sp.sympify(s).subs(dom.to_material(ref))) for s in proto.shape_functions]
+    shape = [ccode(e.xreplace(subs)) for e in shape_exprs]
+    sigs = signatures(cname)
+
+    coordinate_lines = []
+    for j, dof in enumerate(proto.dofs):
+        idx = [c.index for c in el.coordinates if c.dof == j]
+        coordinate_lines.append(f"q[{idx[0]}..{idx[-1]}] = {dof.ancf_name} of node {dof.node + 1} (FEM DOF {dof.kind})")
+    provenance = [
+        f"Prototype: {proto.name} — {proto.description}",
+        f"  reference: {proto.reference}" if proto.reference else "  reference: —",
+        f"  {N} shape functions on {dom.canonical()}; ANCF transform S = s ⊗ I_{m}, {el.ndof} coordinates",
+        f"Energy: {energy.name} — {energy.description}",
+    ]
+    for tc in terms_ctx:
+        provenance.append(f"  term {tc['name']}: {tc['W_text']}; quadrature: {tc['quad_desc']}")
+    if proto.parameters:
+        provenance.append("Generator parameters: " + ", ".join(f"{k} = {v!r}" for k, v in sorted(proto.parameters.items())))
+    provenance.append(f"Defined in: {source}")
+
+    ctx = dict(name=cname, cname=cname, description=spec.description, version=_version(),
+               sympy_version=sp.__version__, spec_hash=spec.hash(), provenance=provenance,
+               coordinate_lines=coordinate_lines, N=N, m=m, ndof=el.ndof, dim=dom.dim, params=params,
+               nmeas=deriv.n_measures, terms=terms_ctx, mass=mass, load=load, shape=shape,
+               density=energy.density.name, measure_word="length" if dom.dim == 1 else "area",
+               mass_params=names_in(deriv.M_FEM), load_params=names_in(deriv.load_shape),
+               shape_params=names_in(shape_exprs),
+               sig_energy=sigs["energy"], sig_force=sigs["force"], sig_jacobian=sigs["jacobian"],
+               sig_measures=sigs["measures"], sig_mass=sigs["mass"], sig_load=sigs["load"], sig_shape=sigs["shape"],
+               kernels=[{"cname": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in KERNEL_FUNCS])
+    env = _environment()
+    c_src = env.get_template("element.c.j2").render(**ctx)
+    header = env.get_template("element.h.j2").render(**ctx)
+
+    ops = {}
+    for ot in optimized:
+        for kind in KERNEL_KINDS:
+            b, a = ot.ops(kind)
+            ops.setdefault(kind, {"before_cse": 0, "after_cse": 0, "per_term": {}})
+            ops[kind]["before_cse"] += b
+            ops[kind]["after_cse"] += a
+            ops[kind]["per_term"][ot.name] = {"before_cse": b, "after_cse": a}
+    shapes = {
+        "q": ["n", el.ndof], "e0": ["n", deriv.n_measures], "par": ["n", len(params)], "W": ["n"],
+        "f": ["n", el.ndof], "K": ["n", el.ndof, el.ndof], "meas": ["n", deriv.n_measures],
+        "M": ["n", el.ndof, el.ndof], "p": ["n", m], "Q": ["n", el.ndof], "xi": ["npts", dom.dim],
+        "pe": [len(params)], "s": ["npts", N],
+    }
+    manifest = {
+        "name": cname, "format": 1, "generator_version": _version(), "sympy_version": sp.__version__,
+        "spec_hash": spec.hash(), "description": spec.description, "defined_in": source,
+        "prototype": {"name": proto.name, "description": proto.description, "reference": proto.reference,
+                      "domain": dom.canonical(), "dim": dom.dim, "n_shape": N, "n_nodes": len(proto.nodes),
+                      "dofs": [{"node": d.node, "kind": d.kind, "ancf": d.ancf_name} for d in proto.dofs],
+                      "parameters": {k: v for k, v in sorted(proto.parameters.items())}},
+        "m": m, "ndof": el.ndof,
+        "node_dofs": [[d.ancf_name for d in proto.dofs_of_node(i)] for i in range(len(proto.nodes))],
+        "coordinates": [{"index": c.index, "node": c.node, "vector": c.vector, "component": c.component,
+                         "label": c.label} for c in el.coordinates],
+        "params": [p["name"] for p in params],
+        "geometry": [s.name for s in dom.geometry], "material": [s.name for s in energy.material],
+        "density": energy.density.name,
+        "energy": {"name": energy.name, "description": energy.description, "notes": energy.notes},
+        "terms": [{"name": tc["name"], "kind": tc["kind"], "order": tc["order"], "nqp": tc["nqp"],
+                   "nmeas": tc["nmeas"], "offset": tc["offset"], "quadrature": tc["quad_desc"],
+                   "measures": t.term.measure_names, "locals": tc["local_names"]}
+                  for tc, t in zip(terms_ctx, deriv.terms)],
+        "n_measures": deriv.n_measures,
+        "kernels": {k: {"symbol": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in KERNEL_FUNCS},
+        "shapes": shapes,
+        "op_counts": ops,
+    }
+    formulas = render_formulas(deriv, ctx, ops)
+    files = {f"{cname}.c": c_src, f"{cname}.h": header, "formulas.md": formulas}
+    manifest["files"] = {fn: hashlib.sha256(txt.encode()).hexdigest() for fn, txt in sorted(files.items())}
+    files["manifest.json"] = json.dumps(manifest, indent=2, ensure_ascii=False) + "\n"
+    return RenderedElement(cname, files, manifest)
+
+
+def _latex_matrix(M: sp.Matrix, names) -> str:
+    return sp.latex(M, symbol_names=names, mat_delim="[")
+
+
+def render_formulas(deriv: Derivation, ctx: dict, ops: dict) -> str:
+    spec = deriv.spec
+    names = _latex_symbol_names(deriv)
+    lat = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
+    terms = []
+    for t in deriv.terms:
+        nu = t.nu
+        terms.append({
+            "name": t.term.name, "latex": t.term.latex, "quad": spec.prototype.domain.describe_quadrature(t.order),
+            "u": lat(t.u.T), "measures": [lat(e) for e in t.term.measures], "measure_names": t.term.measure_names,
+            "D": lat(t.term.stiffness), "W": lat(t.W),
+            "gradient": [lat(g) for g in t.gradient],
+            "hessian": [(i, j, lat(t.hessian[i, j])) for i in range(nu) for j in range(i, nu)],
+            "local": [lat(s) for s in t.u],
+        })
+    env = _environment()
+    return env.get_template("formulas.md.j2").render(
+        name=spec.name, description=spec.description, proto=spec.prototype, energy=spec.energy, m=spec.m,
+        ndof=deriv.element.ndof, version=ctx["version"], sympy_version=ctx["sympy_version"], spec_hash=ctx["spec_hash"],
+        shape=[lat(sp.factor(s)) for s in spec.prototype.shape_functions],
+        dofs=[(j + 1, d.node + 1, d.kind, d.ancf_name) for j, d in enumerate(spec.prototype.dofs)],
+        q=[c.label for c in deriv.element.coordinates],
+        M=_latex_matrix(deriv.M_FEM, names), Q=_latex_matrix(deriv.Q_FEM.T, names),
+        K=[(k, _latex_matrix(v, names)) for k, v in deriv.K_FEM.items()], terms=terms, ops=ops)
+
+
+def publish(rendered: RenderedElement, out_root: str | os.PathLike) -> Path:
+    """Write the element's files as one directory, atomically replacing an older one."""
+    out_root = Path(out_root)
+    out_root.mkdir(parents=True, exist_ok=True)
+    final = out_root / rendered.name
+    tmp = Path(tempfile.mkdtemp(prefix=f".{rendered.name}.", dir=out_root))
+    try:
+        for fn, text in sorted(rendered.files.items()):
+            with open(tmp / fn, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
+        os.chmod(tmp, 0o755)
+        old = None
+        if final.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{rendered.name}.old.", dir=out_root))
+            os.replace(final, old / "x")
+        os.replace(tmp, final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return final

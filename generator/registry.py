@@ -1,0 +1,74 @@
+"""Where element definitions come from: the built-in library and users' prototype files.
+
+A definition file is plain Python that builds ``ELEMENTS`` (a list of ElementSpec), the same way
+the built-ins in ``generator/library/`` do. Loading a user's file never writes anything.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import os
+import sys
+import traceback
+from pathlib import Path
+
+from .prototype import PrototypeError
+from .transform import ElementSpec
+
+BUILTIN_MODULES = ["hermite_beam"]
+
+
+class DefinitionError(PrototypeError):
+    """A prototype definition file cannot be used; the message names the file and the problem."""
+
+
+def _collect(module, origin: str) -> list[ElementSpec]:
+    specs = getattr(module, "ELEMENTS", None)
+    if specs is None:
+        raise DefinitionError(f"{origin}: defines no ELEMENTS list (see docs/custom_prototype.md)")
+    if not isinstance(specs, (list, tuple)) or not all(isinstance(s, ElementSpec) for s in specs):
+        raise DefinitionError(f"{origin}: ELEMENTS must be a list of ancfgen.generator.ElementSpec")
+    names = [s.name for s in specs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise DefinitionError(f"{origin}: element names defined twice: {dup}")
+    return list(specs)
+
+
+def builtin_specs() -> dict[str, tuple[ElementSpec, str]]:
+    """name → (spec, defining module) for every built-in element."""
+    out: dict[str, tuple[ElementSpec, str]] = {}
+    for mod in BUILTIN_MODULES:
+        modname = f"ancfgen.generator.library.{mod}"
+        for s in _collect(importlib.import_module(modname), modname):
+            out[s.name] = (s, modname)
+    return out
+
+
+def load_file(path: str | os.PathLike) -> list[ElementSpec]:
+    """Execute a user's prototype file and return its ELEMENTS (checked, not generated)."""
+    path = Path(path)
+    if not path.is_file():
+        raise DefinitionError(f"{path}: no such prototype file")
+    modname = "ancfgen_user_" + hashlib.sha256(str(path.resolve()).encode()).hexdigest()[:16]
+    spec = importlib.util.spec_from_file_location(modname, path)
+    if spec is None or spec.loader is None:
+        raise DefinitionError(f"{path}: not a Python file")
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except PrototypeError as exc:
+        raise DefinitionError(f"{path}: {exc}") from exc
+    except Exception as exc:  # the user's code failed: say where
+        tb = traceback.extract_tb(exc.__traceback__)
+        frames = [f for f in tb if Path(f.filename).resolve() == path.resolve()]
+        where = f"line {frames[-1].lineno}" if frames else "import"
+        raise DefinitionError(f"{path}: raised {type(exc).__name__} at {where}: {exc}") from exc
+    finally:
+        sys.modules.pop(modname, None)
+    specs = _collect(module, str(path))
+    clash = sorted(set(s.name for s in specs) & set(builtin_specs()))
+    if clash:
+        raise DefinitionError(f"{path}: element names {clash} clash with built-in elements; choose other names")
+    return specs

@@ -1,0 +1,251 @@
+"""Generated ANCF elements as Python objects: manifest, compiled kernels, checked numpy wrappers.
+
+An element directory (``generated/<name>/`` for built-ins, or any folder written by
+``ancfgen generate``) holds ``<name>.c``, ``<name>.h``, ``manifest.json`` and ``formulas.md``.
+Loading compiles the C source through the kernel cache (``compile.py``). This module never
+imports sympy.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import ElementNotFoundError, KernelArgumentError
+
+log = logging.getLogger("ancfgen")
+
+ENV_PATH = "ANCFGEN_ELEMENT_PATH"  # extra folders (os.pathsep-separated) searched for elements by name
+
+
+def _package_generated() -> Path:
+    import ancfgen.generated as g
+    return Path(g.__file__).resolve().parent
+
+
+def search_path() -> list[Path]:
+    extra = [Path(p) for p in os.environ.get(ENV_PATH, "").split(os.pathsep) if p]
+    return extra + [_package_generated()]
+
+
+def available() -> list[Path]:
+    """Every element directory on the search path (user folders first)."""
+    seen, out = set(), []
+    for root in search_path():
+        if not root.is_dir():
+            continue
+        for d in sorted(root.iterdir()):
+            if (d / "manifest.json").is_file() and d.name not in seen:
+                seen.add(d.name)
+                out.append(d)
+    return out
+
+
+def find(name_or_path: str | os.PathLike) -> Path:
+    p = Path(name_or_path)
+    if (p / "manifest.json").is_file():
+        return p
+    for d in available():
+        if d.name == str(name_or_path):
+            return d
+    names = ", ".join(d.name for d in available()) or "none"
+    raise ElementNotFoundError(
+        f"no generated element {str(name_or_path)!r} (available: {names}); generate it with "
+        f"`ancfgen generate`, or pass the folder that holds its manifest.json, or add that folder's parent to ${ENV_PATH}")
+
+
+@dataclass(frozen=True)
+class Term:
+    name: str
+    kind: str
+    order: int
+    nqp: int
+    nmeas: int
+    offset: int
+    quadrature: str
+
+
+class Element:
+    """A generated element: metadata from the manifest, kernels compiled on first use."""
+
+    def __init__(self, directory: str | os.PathLike):
+        self.directory = Path(directory)
+        try:
+            self.manifest = json.loads((self.directory / "manifest.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError) as exc:
+            raise ElementNotFoundError(f"cannot read {self.directory / 'manifest.json'}: {exc}; regenerate the element") from exc
+        man = self.manifest
+        self.name: str = man["name"]
+        self.ndof: int = man["ndof"]
+        self.m: int = man["m"]
+        self.dim: int = man["prototype"]["dim"]
+        self.n_shape: int = man["prototype"]["n_shape"]
+        self.n_nodes: int = man["prototype"]["n_nodes"]
+        self.node_dofs: list[list[str]] = man["node_dofs"]
+        self.params: list[str] = man["params"]
+        self.n_measures: int = man["n_measures"]
+        self.terms = [Term(t["name"], t["kind"], t["order"], t["nqp"], t["nmeas"], t["offset"], t["quadrature"])
+                      for t in man["terms"]]
+        # Local coordinate index of (node, dof vector, component) — the element's q layout.
+        self.local_index = {(c["node"], c["vector"], c["component"]): c["index"] for c in man["coordinates"]}
+
+    def __repr__(self) -> str:
+        return f"<Element {self.name}: {self.ndof} DOF, m={self.m}, from {self.directory}>"
+
+    # ---------------------------------------------------------------- inspection
+    @property
+    def c_source(self) -> str:
+        return (self.directory / f"{self.name}.c").read_text(encoding="utf-8")
+
+    @property
+    def header(self) -> str:
+        return (self.directory / f"{self.name}.h").read_text(encoding="utf-8")
+
+    @property
+    def formulas(self) -> str:
+        return (self.directory / "formulas.md").read_text(encoding="utf-8")
+
+    def summary(self) -> str:
+        man = self.manifest
+        ops = man["op_counts"]
+        lines = [f"{self.name}: {man['description']}",
+                 f"  prototype {man['prototype']['name']} ({man['prototype']['n_shape']} DOF) → {self.ndof} ANCF DOF, m = {self.m}",
+                 f"  energy {man['energy']['name']}: {man['energy']['description']}",
+                 f"  parameters: {', '.join(self.params)}"]
+        lines += [f"  term {t.name} ({t.kind}): {t.quadrature}" for t in self.terms]
+        lines += [f"  ops {k}: {v['before_cse']} before CSE, {v['after_cse']} after (per quadrature point, all terms)"
+                  for k, v in ops.items()]
+        lines += [f"  files: {self.directory / fn}" for fn in sorted(man["files"]) + ["manifest.json"]]
+        return "\n".join(lines)
+
+    # ---------------------------------------------------------------- compiled kernels
+    @cached_property
+    def module(self):
+        from .compile import load_module
+        src = self.c_source
+        expected = self.manifest["files"].get(f"{self.name}.c")
+        if expected and hashlib.sha256(src.encode()).hexdigest() != expected:
+            log.warning("%s.c differs from the generated source recorded in its manifest: using the edited file", self.name)
+        return load_module(self.name, src, self.header)
+
+    @property
+    def lib(self):
+        return self.module.lib
+
+    @property
+    def ffi(self):
+        return self.module.ffi
+
+    def kernel(self, kind: str) -> Callable:
+        return getattr(self.lib, self.manifest["kernels"][kind]["symbol"])
+
+    def ptr(self, a: np.ndarray, writable: bool = False):
+        """A cffi ``double *`` into a C-contiguous float64 array (create once, reuse in loops)."""
+        if not isinstance(a, np.ndarray) or a.dtype != np.float64 or not a.flags.c_contiguous:
+            raise KernelArgumentError(f"{self.name}: kernels need C-contiguous float64 numpy arrays, got "
+                                      f"{type(a).__name__} {getattr(a, 'dtype', '')}")
+        if writable and not a.flags.writeable:
+            raise KernelArgumentError(f"{self.name}: output array is read-only")
+        return self.ffi.from_buffer("double[]", a, require_writable=writable)
+
+    def _check(self, what: str, a, shape: tuple) -> np.ndarray:
+        arr = np.asarray(a)
+        if not np.issubdtype(arr.dtype, np.floating) and not np.issubdtype(arr.dtype, np.integer):
+            raise KernelArgumentError(f"{self.name}: {what} must be a real array, got dtype {arr.dtype}")
+        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        if arr.shape != shape:
+            raise KernelArgumentError(f"{self.name}: {what} has shape {arr.shape}, expected {shape}")
+        return arr
+
+    def _batch(self, q, par, e0=None):
+        q = np.asarray(q)
+        if q.ndim == 1:
+            q = q[None, :]
+        n = q.shape[0]
+        q = self._check("q", q, (n, self.ndof))
+        par = np.asarray(par, dtype=float)
+        if par.ndim == 1:
+            par = np.broadcast_to(par, (n, par.shape[0]))
+        par = self._check("par", par, (n, len(self.params)))
+        if e0 is None:
+            return n, q, par
+        e0 = np.asarray(e0, dtype=float)
+        if e0.ndim == 1:
+            e0 = e0[None, :]
+        e0 = self._check("e0", e0, (n, self.n_measures))
+        return n, q, par, e0
+
+    # Convenience wrappers (checked, allocate their outputs). Hot loops use ptr() and kernel().
+    def measures(self, q, par) -> np.ndarray:
+        """Strain measures at all quadrature points; at the reference they are e0."""
+        n, q, par = self._batch(q, par)
+        out = np.empty((n, self.n_measures))
+        self.kernel("measures")(n, self.ptr(q), self.ptr(par), self.ptr(out, True))
+        return out
+
+    def energy(self, q, e0, par) -> np.ndarray:
+        n, q, par, e0 = self._batch(q, par, e0)
+        out = np.empty(n)
+        self.kernel("energy")(n, self.ptr(q), self.ptr(e0), self.ptr(par), self.ptr(out, True))
+        return out
+
+    def force(self, q, e0, par) -> np.ndarray:
+        n, q, par, e0 = self._batch(q, par, e0)
+        out = np.empty((n, self.ndof))
+        self.kernel("force")(n, self.ptr(q), self.ptr(e0), self.ptr(par), self.ptr(out, True))
+        return out
+
+    def force_jacobian(self, q, e0, par) -> tuple[np.ndarray, np.ndarray]:
+        n, q, par, e0 = self._batch(q, par, e0)
+        f = np.empty((n, self.ndof))
+        K = np.empty((n, self.ndof, self.ndof))
+        self.kernel("jacobian")(n, self.ptr(q), self.ptr(e0), self.ptr(par), self.ptr(f, True), self.ptr(K, True))
+        return f, K
+
+    def mass(self, par) -> np.ndarray:
+        par = np.asarray(par, dtype=float)
+        par = par[None, :] if par.ndim == 1 else par
+        n = par.shape[0]
+        par = self._check("par", par, (n, len(self.params)))
+        out = np.empty((n, self.ndof, self.ndof))
+        self.kernel("mass")(n, self.ptr(par), self.ptr(out, True))
+        return out
+
+    def distributed_load(self, par, p) -> np.ndarray:
+        """(∫ s) ⊗ p per element; gravity is p = density · g."""
+        par = np.asarray(par, dtype=float)
+        par = par[None, :] if par.ndim == 1 else par
+        n = par.shape[0]
+        par = self._check("par", par, (n, len(self.params)))
+        p = np.asarray(p, dtype=float)
+        p = self._check("p", np.broadcast_to(p, (n, self.m)) if p.ndim == 1 else p, (n, self.m))
+        out = np.empty((n, self.ndof))
+        self.kernel("load")(n, self.ptr(par), self.ptr(p), self.ptr(out, True))
+        return out
+
+    def shape(self, xi, par) -> np.ndarray:
+        """Shape functions s_i at reference points ξ (npts × dim) of one element."""
+        xi = np.asarray(xi, dtype=float).reshape(-1, self.dim)
+        xi = self._check("xi", xi, xi.shape)
+        pe = self._check("par", np.asarray(par, dtype=float), (len(self.params),))
+        out = np.empty((xi.shape[0], self.n_shape))
+        self.kernel("shape")(xi.shape[0], self.ptr(xi), self.ptr(pe), self.ptr(out, True))
+        return out
+
+
+_cache: dict[Path, Element] = {}
+
+
+def load_element(name_or_path: str | os.PathLike) -> Element:
+    """The element called ``name_or_path`` (built-in or on $ANCFGEN_ELEMENT_PATH), or at that folder."""
+    d = find(name_or_path).resolve()
+    if d not in _cache:
+        _cache[d] = Element(d)
+    return _cache[d]

@@ -1,0 +1,31 @@
+"""Errors the runtime raises. Each message says what is wrong and what to do about it."""
+from __future__ import annotations
+
+
+class AncfgenError(Exception):
+    """Base class of every error ancfgen raises on purpose (the CLI prints these as one line)."""
+
+
+class ElementNotFoundError(AncfgenError, LookupError):
+    """No generated element of that name or at that path."""
+
+
+class KernelArgumentError(AncfgenError, ValueError):
+    """An array passed to a kernel has the wrong shape, dtype or memory layout."""
+
+
+class ModelError(AncfgenError, ValueError):
+    """A model is malformed: bad parameters, unknown coordinates, conflicting constraints."""
+
+
+class SingularModelError(AncfgenError):
+    """The tangent is singular: the model is under-constrained (the message names free coordinates)."""
+
+
+class ConvergenceError(AncfgenError):
+    """Newton's method did not converge; ``state`` keeps the last converged state."""
+
+    def __init__(self, message: str, state=None, history=None):
+        super().__init__(message)
+        self.state = state
+        self.history = history or []
