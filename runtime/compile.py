@@ -1,0 +1,494 @@
+"""Compile generated C kernels with cffi and cache the resulting extension modules.
+
+``load_module(name, c_source, cdef)`` returns a loaded cffi out-of-line module
+(``.ffi`` / ``.lib``).  Builds are keyed by a SHA-256 over everything that can
+change the binary (source, declarations, compiler and its version, flags,
+Python ABI, machine, cffi and ancfgen versions) and stored under the cache
+directory::
+
+    <cache>/<key>/            one complete entry (published atomically)
+        <module>.<EXT_SUFFIX>   the extension module
+        <name>.c                the C source as given, for debugging
+        key.json                the key's inputs, so a cache miss can be explained
+        build.log               compiler output of the build
+        COMPLETE                "<sha256>  <so filename>", written last
+    <cache>/<key>.lock        flock()ed while building (never deleted, see _file_lock)
+    <cache>/failed/<key>/     build.log, <name>.c and key.json of the last failed build
+
+The build runs in a child interpreter (``sys.executable -c ...``) with stdout and
+stderr captured into ``build.log``: cffi/setuptools print via the real file
+descriptors and ``chdir`` the process while compiling, so doing it in-process
+would mean process-global fd and cwd juggling that is unsafe with threads.
+
+Deliberately free of sympy: this is imported by simulations that only load
+already-generated kernels.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import json
+import logging
+import os
+import platform
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import time
+import uuid
+from contextlib import contextmanager
+from pathlib import Path
+from types import ModuleType
+from typing import Any, Iterator, Sequence
+
+import cffi
+
+try:  # the package-wide error root may not exist (yet)
+    from .errors import AncfgenError as _ErrorRoot
+except ImportError:
+    _ErrorRoot = RuntimeError
+
+__all__ = [
+    "DEFAULT_FLAGS",
+    "CompileError",
+    "CompilerNotFoundError",
+    "KernelBuildError",
+    "KernelLoadError",
+    "LoadedModule",
+    "load_module",
+    "resolve_cache_dir",
+]
+
+log = logging.getLogger("ancfgen")
+
+#: Compiler flags used for every build; ``extra_flags`` are appended.  They are
+#: applied to the whole cffi translation unit (wrapper included): cffi's wrapper
+#: code was verified to compile warning-free under -Wall -Werror -std=c99
+#: (gcc 12, cffi 2.1, CPython 3.11), so no separate check compile is needed.
+DEFAULT_FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-fno-math-errno", "-std=c99", "-Wall", "-Werror")
+
+_NAME_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_KEY_FORMAT = 1  # bump when the entry layout or key recipe changes
+_MARKER = "COMPLETE"
+# Generated kernels call sin/cos/sqrt...; the interpreter usually has libm
+# loaded already, but linking it explicitly does not rely on that.
+_LIBRARIES: tuple[str, ...] = () if sys.platform == "win32" else ("m",)
+# Environment variables distutils/setuptools consult when compiling and linking.
+_BUILD_ENV_VARS = ("CC", "CFLAGS", "CPPFLAGS", "LDSHARED", "LDFLAGS")
+
+# Paths of extension modules loaded by this process.  Python cannot unload an
+# extension and returns the already-initialised one for the same path anyway.
+_LOADED: dict[str, ModuleType] = {}
+
+
+# Always a RuntimeError too, so `except RuntimeError` behaves the same either way.
+_ERROR_BASES = (_ErrorRoot,) if issubclass(_ErrorRoot, RuntimeError) else (_ErrorRoot, RuntimeError)
+
+
+class KernelBuildError(*_ERROR_BASES):  # type: ignore[misc]
+    """Base class of errors raised while building or loading a kernel."""
+
+
+class CompilerNotFoundError(KernelBuildError):
+    """No C compiler is available."""
+
+
+class CompileError(KernelBuildError):
+    """The C compiler (or cffi) failed; ``log_path`` holds the full build log."""
+
+    def __init__(self, message: str, *, log_path: Path, first_error: str) -> None:
+        super().__init__(message)
+        self.log_path = log_path
+        self.first_error = first_error
+
+
+class KernelLoadError(KernelBuildError):
+    """A freshly built extension module could not be imported."""
+
+
+class LoadedModule:
+    """A compiled kernel module: its cffi ``ffi`` and ``lib`` plus cache metadata.
+
+    (A plain class rather than a dataclass: importing dataclasses costs ~5 ms,
+    a tenth of the warm-load budget.)
+    """
+
+    __slots__ = ("name", "ffi", "lib", "path", "key", "cache_hit", "module")
+
+    def __init__(self, *, name: str, ffi: Any, lib: Any, path: Path, key: str, cache_hit: bool,
+                 module: ModuleType) -> None:
+        self.name = name
+        self.ffi = ffi
+        self.lib = lib
+        self.path = path
+        self.key = key
+        self.cache_hit = cache_hit
+        self.module = module
+
+    def __repr__(self) -> str:
+        return f"LoadedModule(name={self.name!r}, path={str(self.path)!r}, cache_hit={self.cache_hit})"
+
+
+def resolve_cache_dir(cache_dir: str | os.PathLike[str] | None = None) -> Path:
+    """Cache root: the argument, else ``$ANCFGEN_CACHE_DIR``, else the XDG cache dir."""
+    if cache_dir is not None:
+        root = Path(cache_dir)
+    elif os.environ.get("ANCFGEN_CACHE_DIR"):
+        root = Path(os.environ["ANCFGEN_CACHE_DIR"])
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        # The XDG spec says relative values are invalid and must be ignored.
+        base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache"
+        root = base / "ancfgen"
+    # Absolute, because the build child runs in another working directory.
+    return Path(os.path.abspath(os.path.expanduser(root)))
+
+
+def load_module(
+    name: str,
+    c_source: str,
+    cdef: str,
+    *,
+    extra_flags: Sequence[str] = (),
+    cache_dir: str | os.PathLike[str] | None = None,
+    verbose: bool = False,
+) -> LoadedModule:
+    """Return the compiled cffi module for ``c_source``, building it if not cached.
+
+    ``name`` must be a C identifier; ``cdef`` holds the declarations passed to
+    ``ffi.cdef``.  ``verbose`` echoes the build log to stderr after a build.
+    """
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise ValueError(f"kernel name {name!r} is not a C identifier (must match ^[A-Za-z_][A-Za-z0-9_]*$)")
+    if isinstance(extra_flags, (str, bytes)):
+        # A lone string would otherwise be split into one-character flags.
+        raise TypeError("extra_flags must be a sequence of strings, not a string")
+    flags = [*DEFAULT_FLAGS, *(str(f) for f in extra_flags)]
+    root = resolve_cache_dir(cache_dir)
+    cc = _compiler_command()
+    inputs = _key_inputs(name, c_source, cdef, cc, flags)
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True).encode()).hexdigest()
+    modname = f"_ancfgen_{name}_{key[:16]}"
+    entry = root / key
+
+    t0 = time.perf_counter()
+    module, _ = _try_load(entry, modname)
+    if module is not None:
+        log.debug("cache hit for %s (key %s) in %.1f ms", name, key[:16], 1e3 * (time.perf_counter() - t0))
+        return _result(name, module, key, cache_hit=True)
+
+    root.mkdir(parents=True, exist_ok=True)
+    with _file_lock(root / f"{key}.lock", name):
+        # Another process may have built it while we waited for the lock.
+        module, problem = _try_load(entry, modname)
+        if module is not None:
+            log.debug("cache hit for %s (key %s) after waiting for the build lock", name, key[:16])
+            return _result(name, module, key, cache_hit=True)
+        if problem is not None:
+            log.warning("cache entry %s for %s is corrupt (%s); rebuilding it", entry, name, problem)
+        _build(root, entry, key, modname, name, c_source, cdef, flags, inputs, verbose)
+        module, problem = _try_load(entry, modname)
+        if module is None:
+            raise KernelLoadError(f"freshly built kernel {name} ({entry}) cannot be loaded: {problem}")
+    return _result(name, module, key, cache_hit=False)
+
+
+def _result(name: str, module: ModuleType, key: str, *, cache_hit: bool) -> LoadedModule:
+    return LoadedModule(name=name, ffi=module.ffi, lib=module.lib, path=Path(module.__file__ or ""),
+                        key=key, cache_hit=cache_hit, module=module)
+
+
+# --------------------------------------------------------------------------- key
+
+def _compiler_command() -> str:
+    """The C compiler command distutils will use (``$CC`` wins over sysconfig)."""
+    if "CC" in os.environ:
+        return os.environ["CC"]
+    return sysconfig.get_config_var("CC") or "cc"
+
+
+@functools.lru_cache(maxsize=None)
+def _compiler_version(cc: str) -> str:
+    """``<cc> --version`` output; raises CompilerNotFoundError if cc is not on PATH."""
+    argv = shlex.split(cc)
+    exe = shutil.which(argv[0]) if argv else None
+    if exe is None:
+        looked_for = argv[0] if argv else cc
+        raise CompilerNotFoundError(
+            f"no C compiler found (looked for {looked_for!r}): install gcc, e.g. "
+            "`apt-get install gcc python3-dev` or `conda install gcc`; or set CC"
+        )
+    try:
+        proc = subprocess.run([*argv, "--version"], stdin=subprocess.DEVNULL, capture_output=True,
+                              text=True, errors="replace", timeout=60, env=_c_locale_env())
+    except (OSError, subprocess.SubprocessError) as exc:
+        raise CompilerNotFoundError(f"C compiler {cc!r} ({exe}) cannot be run: {exc}; install gcc or set CC") from exc
+    # Some compilers print the version to stderr; keep both, and the exit code.
+    return f"{exe}\nrc={proc.returncode}\n{proc.stdout}{proc.stderr}".strip()
+
+
+def _package_version() -> str:
+    try:
+        import ancfgen  # lazily: the top-level package may still be importing us
+        return str(ancfgen.__version__)
+    except Exception:  # any failure here must not prevent compiling
+        return "unknown"
+
+
+def _key_inputs(name: str, c_source: str, cdef: str, cc: str, flags: list[str]) -> dict[str, Any]:
+    """Everything that can change the built binary, as a JSON-able dict."""
+    return {
+        "format": _KEY_FORMAT,
+        # The module name is compiled into the binary (PyInit_<modname>).
+        "name": name,
+        "c_source_sha256": hashlib.sha256(c_source.encode()).hexdigest(),
+        "cdef_sha256": hashlib.sha256(cdef.encode()).hexdigest(),
+        "compiler": cc,
+        "compiler_version": _compiler_version(cc),
+        "flags": flags,
+        "libraries": list(_LIBRARIES),
+        "build_env": {v: os.environ.get(v) for v in _BUILD_ENV_VARS},
+        "sysconfig": {v: sysconfig.get_config_var(v) for v in ("CFLAGS", "CCSHARED", "LDSHARED")},
+        "ext_suffix": sysconfig.get_config_var("EXT_SUFFIX"),
+        "soabi": sysconfig.get_config_var("SOABI"),
+        "machine": platform.machine(),
+        "cffi_version": cffi.__version__,
+        "ancfgen_version": _package_version(),
+    }
+
+
+# ------------------------------------------------------------------------ load
+
+def _try_load(entry: Path, modname: str) -> tuple[ModuleType | None, str | None]:
+    """Load a complete, intact entry.  Returns (module, None), or (None, problem);
+    problem is None when the entry simply does not exist."""
+    if not entry.is_dir():
+        return None, None
+    try:
+        marker = (entry / _MARKER).read_text()
+    except FileNotFoundError:
+        return None, "completion marker missing"
+    except OSError as exc:
+        return None, f"completion marker unreadable: {exc}"
+    digest, _, soname = marker.strip().partition("  ")
+    if not soname or "/" in soname or os.sep in soname or len(digest) != 64:
+        return None, "completion marker malformed"
+    so = entry / soname
+    try:
+        actual = _sha256_file(so)
+    except FileNotFoundError:
+        return None, f"{soname} missing"
+    except OSError as exc:
+        return None, f"{soname} unreadable: {exc}"
+    if actual != digest:
+        return None, f"{soname} does not match its recorded SHA-256"
+    path = str(so)
+    if path in _LOADED:
+        return _LOADED[path], None
+    try:
+        spec = importlib.util.spec_from_file_location(modname, path)
+        if spec is None or spec.loader is None:
+            return None, f"{soname} is not importable as {modname}"
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        module.ffi, module.lib  # a non-cffi module here means the entry is bogus
+    except (ImportError, OSError, AttributeError) as exc:
+        return None, f"import failed: {exc}"
+    _LOADED[path] = module
+    return module, None
+
+
+def _sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+# ----------------------------------------------------------------------- build
+
+@contextmanager
+def _file_lock(path: Path, name: str) -> Iterator[None]:
+    """Exclusive flock; the kernel drops it if the holder dies.
+
+    The lock file is never deleted: unlinking a flock file lets a waiter lock
+    the orphaned inode while a newcomer locks a new one.
+    """
+    import fcntl  # POSIX only; imported here so the fast path works without it
+
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("waiting for another process building %s (%s)", name, path)
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
+
+
+# Runs in a child interpreter; argv[1] is the JSON job file.  Only stdlib and cffi.
+_CHILD_SCRIPT = r"""
+import json, sys, traceback
+with open(sys.argv[1], encoding="utf-8") as f:
+    job = json.load(f)
+try:
+    import cffi
+    ffi = cffi.FFI()
+    ffi.cdef(job["cdef"])
+    ffi.set_source(job["modname"], job["source"], extra_compile_args=job["flags"],
+                   libraries=job["libraries"])
+    so = ffi.compile(tmpdir=job["tmpdir"], verbose=True)
+except BaseException:
+    traceback.print_exc()
+    sys.exit(1)
+with open(job["result"], "w", encoding="utf-8") as f:
+    f.write(so)
+"""
+
+
+def _c_locale_env() -> dict[str, str]:
+    # English diagnostics, so "error:" can be found and --version is stable.
+    env = dict(os.environ, LC_ALL="C")
+    env.pop("LANGUAGE", None)
+    return env
+
+
+def _build(root: Path, entry: Path, key: str, modname: str, name: str, c_source: str, cdef: str,
+           flags: list[str], inputs: dict[str, Any], verbose: bool) -> None:
+    """Build into a private directory and publish it as ``entry``.  Caller holds the lock."""
+    # Holding the key's lock, any staging dir of this key is a dead builder's leftover.
+    import tempfile  # only needed when building; keeps the warm path's imports small
+
+    for stale in root.glob(f".tmp-{key[:16]}-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".tmp-{key[:16]}-", dir=root))  # same fs → atomic rename
+    os.chmod(staging, 0o755)  # mkdtemp's 0700 would hide the entry from other users of a shared cache
+    try:
+        work = staging / "build"
+        work.mkdir()
+        job = work / "job.json"
+        result = work / "result.txt"
+        # #line makes compiler diagnostics point at the kernel's own line numbers.
+        # What follows the kernel is cffi's wrapper; its lines are counted from the
+        # kernel's end, so point readers at the generated file (kept on failure).
+        source = f'#line 1 "{name}.c"\n{c_source}\n#line 1 "{modname}.cffi-wrapper.c"\n'
+        job.write_text(json.dumps({
+            "cdef": cdef, "modname": modname, "source": source, "flags": flags,
+            "libraries": list(_LIBRARIES), "tmpdir": str(work), "result": str(result),
+        }), encoding="utf-8")
+        (staging / f"{name}.c").write_text(c_source, encoding="utf-8")
+        key_json = json.dumps({"key": key, **inputs}, indent=2, sort_keys=True) + "\n"
+        (staging / "key.json").write_text(key_json, encoding="utf-8")
+
+        log.info("compiling %s (key %s)", name, key[:16])
+        t0 = time.perf_counter()
+        env = _c_locale_env()
+        env["PYTHONUNBUFFERED"] = "1"  # keep child prints in order with the compiler's output
+        proc = subprocess.run([sys.executable, "-c", _CHILD_SCRIPT, str(job)], cwd=work, env=env,
+                              stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        elapsed = time.perf_counter() - t0
+        output = proc.stdout.decode("utf-8", errors="replace")
+        build_log = (f"# ancfgen build of {name} (key {key})\n# flags: {shlex.join(flags)}\n"
+                     f"# exit status {proc.returncode}, {elapsed:.2f} s\n{output}")
+        (staging / "build.log").write_text(build_log, encoding="utf-8")
+        if verbose:
+            sys.stderr.write(build_log)
+
+        so_built = Path(result.read_text(encoding="utf-8")) if proc.returncode == 0 and result.exists() else None
+        if so_built is None or not so_built.is_file():
+            failed = _keep_failed(root, key, staging, name, modname)
+            first = _first_error(output)
+            hint = ""
+            if "Python.h" in first:
+                hint = " (Python headers missing: install python3-dev / python3-devel)"
+            raise CompileError(
+                # One line: the CLI prints AncfgenError messages as a single line.
+                f"compiling kernel {name} failed: {first}{hint} (build log: {failed / 'build.log'})",
+                log_path=failed / "build.log", first_error=first)
+        log.info("compiled %s in %.2f s", name, elapsed)
+
+        so = staging / so_built.name
+        os.replace(so_built, so)
+        shutil.rmtree(work)
+        digest = _sha256_file(so)
+        for f in staging.iterdir():
+            _fsync(f)
+        # The marker is the last file written: a directory without it is never complete.
+        _write_durable(staging / _MARKER, f"{digest}  {so.name}\n")
+        _fsync(staging)
+        _discard(root, entry, key)
+        os.replace(staging, entry)
+        staging = None
+        _fsync(root)
+        shutil.rmtree(root / "failed" / key, ignore_errors=True)
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+
+
+def _discard(root: Path, entry: Path, key: str) -> None:
+    """Remove a stale entry.  Renamed first so that other processes never see a
+    half-deleted directory and mapped .so files stay valid (new inode on rebuild)."""
+    if not os.path.lexists(entry):
+        return
+    trash = root / f".trash-{key[:16]}-{uuid.uuid4().hex[:8]}"
+    os.replace(entry, trash)
+    if trash.is_dir() and not trash.is_symlink():
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        trash.unlink()
+
+
+def _keep_failed(root: Path, key: str, staging: Path, name: str, modname: str) -> Path:
+    """Copy the log and inputs of a failed build to ``<cache>/failed/<key>/``."""
+    failed = root / "failed" / key
+    failed.mkdir(parents=True, exist_ok=True)
+    # The cffi-generated file too: errors in the wrapper part are reported against it.
+    for fname in ("build.log", f"{name}.c", "key.json", f"build/{modname}.c"):
+        src = staging / fname
+        fname = os.path.basename(fname)
+        if src.exists():
+            tmp = failed / f".{fname}.{uuid.uuid4().hex[:8]}"
+            shutil.copyfile(src, tmp)
+            os.replace(tmp, failed / fname)
+    return failed
+
+
+_ERROR_LINE = re.compile(r"^.*?(?:fatal error|error)\s*:.*$", re.MULTILINE | re.IGNORECASE)
+
+
+def _first_error(output: str) -> str:
+    """The first compiler error line, else the last line (e.g. a Python exception)."""
+    m = _ERROR_LINE.search(output)
+    if m:
+        return m.group(0).strip()
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
+    return lines[-1] if lines else "no compiler output"
+
+
+def _write_durable(path: Path, text: str) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _fsync(path: Path) -> None:
+    # Without this a crash after the rename could publish an entry with empty files.
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems refuse fsync on directories
+    finally:
+        os.close(fd)
