@@ -1,0 +1,229 @@
+"""The assembled system: coordinate numbering, constraint elimination, batched kernel calls.
+
+Global coordinates are numbered node by node (joints identify coordinates, so joined nodes share
+unknowns); fixed coordinates are eliminated. One kernel call per element set evaluates all its
+elements; results are scattered with ``np.bincount`` through index arrays computed once.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sps
+
+from .errors import ModelError
+from .linsolve import Pattern
+from .model import COMPONENTS, Model
+
+# A reference curvature below this (× element length) is round-off of a straight reference; the
+# magnitude-type bending term needs an exact zero there (see generator/energy.py).
+STRAIGHT_TOL = 1e-9
+
+
+class _SetData:
+    """Buffers and cffi pointers of one element set, created once."""
+
+    def __init__(self, es, dof_map: np.ndarray, q0: np.ndarray):
+        el = es.element
+        self.es, self.el, self.n = es, el, es.n
+        self.dof_map = dof_map
+        self.flat = dof_map.ravel()
+        self.par = np.ascontiguousarray(es.par)
+        self.qe = np.ascontiguousarray(q0[dof_map])
+        e0 = el.measures(self.qe, self.par)
+        for t in el.terms:
+            if t.kind == "magnitude":
+                sl = e0[:, t.offset:t.offset + t.nqp * t.nmeas]
+                scale = self.par[:, el.params.index(el.manifest["geometry"][0])][:, None]
+                sl[np.abs(sl) * scale < STRAIGHT_TOL] = 0.0
+        self.e0 = np.ascontiguousarray(e0)
+        self.fe = np.empty((self.n, el.ndof))
+        self.Ke = np.empty((self.n, el.ndof, el.ndof))
+        self.We = np.empty(self.n)
+        p = el.ptr
+        self._args = (self.n, p(self.qe), p(self.e0), p(self.par))
+        self._force = el.kernel("force")
+        self._jac = el.kernel("jacobian")
+        self._energy = el.kernel("energy")
+        self._pf, self._pK, self._pW = p(self.fe, True), p(self.Ke, True), p(self.We, True)
+
+    def gather(self, q: np.ndarray) -> None:
+        np.take(q, self.dof_map, out=self.qe)
+
+    def force(self) -> None:
+        self._force(*self._args, self._pf)
+
+    def force_jacobian(self) -> None:
+        self._jac(*self._args, self._pf, self._pK)
+
+    def energy(self) -> float:
+        self._energy(*self._args, self._pW)
+        return float(self.We.sum())
+
+
+class System:
+    """A built model: q = [free; fixed] bookkeeping, constant M and loads, f(q), K(q)."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        m = model.m
+        # 1. slots (node, vector, component) → coordinate, with joints identified (union–find)
+        slots: dict[tuple[int, str, int], int] = {}
+        values = []
+        for i, vecs in enumerate(model.node_vectors):
+            for v in sorted(vecs, key=lambda s: (len(s), s)):
+                for c in range(m):
+                    slots[(i, v, c)] = len(values)
+                    values.append(vecs[v][c])
+        parent = list(range(len(values)))
+
+        def root(k: int) -> int:
+            while parent[k] != k:
+                parent[k] = parent[parent[k]]
+                k = parent[k]
+            return k
+
+        for a, b, vecs in model.joints:
+            for v in vecs:
+                for c in range(m):
+                    ra, rb = root(slots[(a, v, c)]), root(slots[(b, v, c)])
+                    if ra != rb:
+                        parent[max(ra, rb)] = min(ra, rb)
+        roots = [root(k) for k in range(len(values))]
+        uniq = sorted(set(roots))
+        number = {r: i for i, r in enumerate(uniq)}
+        self.slot_of = {key: number[roots[k]] for key, k in slots.items()}
+        self.n = len(uniq)
+        self.q0 = np.array([values[r] for r in uniq])
+        self._labels = {}
+        for (node, v, c), g in sorted(self.slot_of.items(), key=lambda kv: kv[1]):
+            self._labels.setdefault(g, f"node {node} {v}.{COMPONENTS[c]}")
+
+        # 2. prescribed coordinates
+        self.q_fixed = {}
+        for key, val in model.fixed.items():
+            g = self.slot_of[key]
+            v = self.q0[g] if val is None else float(val)
+            if g in self.q_fixed and abs(self.q_fixed[g] - v) > 1e-14 * (1 + abs(v)):
+                raise ModelError(f"{self.label(g)} is prescribed twice with different values ({self.q_fixed[g]} and {v})")
+            self.q_fixed[g] = v
+        self.fixed_idx = np.array(sorted(self.q_fixed), dtype=np.int64)
+        self.fixed_val = np.array([self.q_fixed[g] for g in self.fixed_idx])
+        is_free = np.ones(self.n, bool)
+        is_free[self.fixed_idx] = False
+        self.free = np.nonzero(is_free)[0]
+        self.reduced = np.full(self.n, -1, dtype=np.int64)
+        self.reduced[self.free] = np.arange(self.free.size)
+
+        # 3. element sets: dof maps, reference measures, buffers
+        if not model.element_sets:
+            raise ModelError("the model has no elements")
+        self.sets: list[_SetData] = []
+        used = np.zeros(self.n, bool)
+        for es in model.element_sets:
+            el = es.element
+            dm = np.empty((es.n, el.ndof), dtype=np.int64)
+            for (ln, vec, comp), li in el.local_index.items():
+                dm[:, li] = [self.slot_of[(int(node), vec, comp)] for node in es.connectivity[:, ln]]
+            used[dm.ravel()] = True
+            self.sets.append(_SetData(es, dm, self.q0))
+        unused = [self.label(g) for g in self.free if not used[g]]
+        if unused:
+            raise ModelError(f"free coordinates not used by any element: {', '.join(unused[:6])}"
+                             f"{' …' if len(unused) > 6 else ''}; fix them or remove those node vectors")
+
+        # 4. constant blocks: mass, gravity, external loads
+        self.pattern = Pattern(self.free.size, [self.reduced[s.dof_map] for s in self.sets], self.label)
+        rows, cols, vals = [], [], []
+        self.F_ext = np.zeros(self.n)
+        self.Q_gravity = np.zeros(self.n)
+        self._Me = []
+        for s in self.sets:
+            Me = s.el.mass(s.par)
+            self._Me.append(Me)
+            rows.append(np.repeat(s.dof_map, s.el.ndof, axis=1).ravel())
+            cols.append(np.tile(s.dof_map, (1, s.el.ndof)).ravel())
+            vals.append(Me.ravel())
+            if model.gravity is not None:
+                rho = s.par[:, s.el.params.index(s.el.manifest["density"])]
+                Q = s.el.distributed_load(s.par, rho[:, None] * model.gravity[None, :])
+                self.Q_gravity += np.bincount(s.flat, Q.ravel(), minlength=self.n)
+        self.M = sps.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                shape=(self.n, self.n)).tocsr()
+        self.M_data = self.pattern.assemble(self._Me)
+        self.F_ext += self.Q_gravity
+        for node, vec, f in model.nodal_forces:
+            for c in range(m):
+                self.F_ext[self.slot_of[(node, vec, c)]] += f[c]
+        for si, p in model.distributed:
+            s = self.sets[si]
+            Q = s.el.distributed_load(s.par, p)
+            self.F_ext += np.bincount(s.flat, Q.ravel(), minlength=self.n)
+        self._f = np.empty(self.n)
+
+    # ------------------------------------------------------------------ bookkeeping
+    def label(self, g: int) -> str:
+        return self._labels.get(int(g), f"coordinate {g}")
+
+    def reduced_label(self, i: int) -> str:
+        return self.label(self.free[i])
+
+    def index(self, node: int, vector: str = "r", component: int = 0) -> int:
+        """Global coordinate index of a node's vector component."""
+        return self.slot_of[(node, vector, component)]
+
+    def full(self, x_free: np.ndarray, fixed: np.ndarray | None = None) -> np.ndarray:
+        q = np.empty(self.n)
+        q[self.free] = x_free
+        q[self.fixed_idx] = self.fixed_val if fixed is None else fixed
+        return q
+
+    def node_positions(self, q: np.ndarray) -> np.ndarray:
+        return np.array([q[[self.slot_of[(i, "r", c)] for c in range(self.model.m)]]
+                         for i in range(len(self.model.node_vectors))])
+
+    # ------------------------------------------------------------------ evaluation
+    def internal_force(self, q: np.ndarray) -> np.ndarray:
+        """f(q) = ∂U/∂q over all coordinates."""
+        f = np.zeros(self.n)
+        for s in self.sets:
+            s.gather(q)
+            s.force()
+            f += np.bincount(s.flat, s.fe.reshape(-1), minlength=self.n)
+        return f
+
+    def force_and_tangent_data(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """f(q) (all coordinates) and K(q) restricted to free coordinates, in the pattern's storage."""
+        f = np.zeros(self.n)
+        for s in self.sets:
+            s.gather(q)
+            s.force_jacobian()
+            f += np.bincount(s.flat, s.fe.reshape(-1), minlength=self.n)
+        return f, self.pattern.assemble([s.Ke for s in self.sets])
+
+    def strain_energy(self, q: np.ndarray) -> float:
+        total = 0.0
+        for s in self.sets:
+            s.gather(q)
+            total += s.energy()
+        return total
+
+    def stiffness_matrix(self, q: np.ndarray | None = None) -> sps.csr_matrix:
+        """K(q) = ∂f/∂q over all coordinates (scipy sparse)."""
+        q = self.q0 if q is None else q
+        rows, cols, vals = [], [], []
+        for s in self.sets:
+            s.gather(q)
+            s.force_jacobian()
+            rows.append(np.repeat(s.dof_map, s.el.ndof, axis=1).ravel())
+            cols.append(np.tile(s.dof_map, (1, s.el.ndof)).ravel())
+            vals.append(s.Ke.ravel().copy())
+        return sps.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                              shape=(self.n, self.n)).tocsr()
+
+    def residual(self, q: np.ndarray, load_factor: float = 1.0) -> np.ndarray:
+        """R = f(q) − λ F_ext on the free coordinates."""
+        return (self.internal_force(q) - load_factor * self.F_ext)[self.free]
+
+    def reduce(self, A: sps.spmatrix) -> sps.csr_matrix:
+        """The free–free block of a full matrix."""
+        A = sps.csr_matrix(A)
+        return A[self.free][:, self.free]

@@ -1,0 +1,212 @@
+"""Model building: nodes with ANCF coordinates, element sets, constraints, loads.
+
+Every node carries vectors of m components (r, r_x, …) taken from the stress-free reference
+geometry. Constraints are exact and eliminated from the system, never penalties:
+
+- ``fix`` prescribes coordinates (clamp = r and its slopes, pin = r);
+- ``joint`` identifies coordinates of two nodes (pinned: r_A = r_B; rigid: every vector equal),
+  so both nodes share the same unknowns (elimination by identification).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .element import Element, load_element
+from .errors import ModelError
+
+COMPONENTS = "xyz"
+
+# Conversions from engineering data to the beam kernels' parameters.
+_BEAM_ALIASES = {"EA": ("E", "A"), "EI": ("E", "I"), "rhoA": ("rho", "A")}
+
+
+def _finite_positive(name: str, value, allow_zero: bool = False) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ModelError(f"parameter {name} = {value!r} is not finite")
+    if np.any(a < 0) or (not allow_zero and np.any(a == 0)):
+        raise ModelError(f"parameter {name} = {value!r} must be {'≥' if allow_zero else '>'} 0")
+    return a
+
+
+@dataclass
+class ElementSet:
+    """Elements of one type sharing a kernel; ``connectivity[e]`` lists the element's nodes."""
+
+    element: Element
+    connectivity: np.ndarray  # (n_el, n_nodes) int
+    par: np.ndarray  # (n_el, npar)
+    name: str = ""
+
+    @property
+    def n(self) -> int:
+        return self.connectivity.shape[0]
+
+
+@dataclass
+class Model:
+    """A structure under construction. ``build()`` turns it into an assembled ``System``."""
+
+    m: int
+    node_vectors: list[dict[str, np.ndarray]] = field(default_factory=list)
+    element_sets: list[ElementSet] = field(default_factory=list)
+    fixed: dict[tuple[int, str, int], float | None] = field(default_factory=dict)  # None: keep reference value
+    joints: list[tuple[int, int, tuple[str, ...]]] = field(default_factory=list)
+    gravity: np.ndarray | None = None
+    nodal_forces: list[tuple[int, str, np.ndarray]] = field(default_factory=list)
+    distributed: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (set index, p per element)
+
+    def __post_init__(self):
+        if self.m not in (2, 3):
+            raise ModelError(f"model dimension m = {self.m} must be 2 or 3")
+
+    # ------------------------------------------------------------------ nodes
+    def add_node(self, **vectors: Sequence[float]) -> int:
+        """A node with reference vectors, e.g. ``add_node(r=(0, 0), r_x=(1, 0))``; returns its index."""
+        node = {}
+        for k, v in vectors.items():
+            a = np.asarray(v, dtype=float)
+            if a.shape != (self.m,):
+                raise ModelError(f"node vector {k} = {v!r} must have {self.m} components")
+            if not np.all(np.isfinite(a)):
+                raise ModelError(f"node vector {k} = {v!r} is not finite")
+            node[k] = a
+        if "r" not in node:
+            raise ModelError("every node needs a position r")
+        self.node_vectors.append(node)
+        return len(self.node_vectors) - 1
+
+    def _check_node(self, node: int, vector: str | None = None) -> None:
+        if not 0 <= node < len(self.node_vectors):
+            raise ModelError(f"node {node} does not exist (the model has {len(self.node_vectors)} nodes)")
+        if vector is not None and vector not in self.node_vectors[node]:
+            raise ModelError(f"node {node} has no coordinate vector {vector!r} (it has {sorted(self.node_vectors[node])})")
+
+    # ------------------------------------------------------------------ elements
+    def add_elements(self, element: Element | str, connectivity: Iterable[Sequence[int]], **section) -> ElementSet:
+        """Add elements of one type. Section data by kernel parameter name (e.g. EA, EI, rhoA) or,
+        for beams, E, A, I, rho; geometry (L, a, b) defaults to what the reference nodes give."""
+        el = element if isinstance(element, Element) else load_element(element)
+        if el.m != self.m:
+            raise ModelError(f"element {el.name} has m = {el.m}, the model m = {self.m}")
+        conn = np.asarray(list(connectivity), dtype=np.int64)
+        if conn.ndim != 2 or conn.shape[1] != el.n_nodes:
+            raise ModelError(f"{el.name}: connectivity must be (n_elements, {el.n_nodes}), got shape {conn.shape}")
+        for row in conn:
+            for i, node in enumerate(row):
+                for vec in el.node_dofs[i]:
+                    self._check_node(int(node), vec)
+        n = conn.shape[0]
+        section = dict(section)
+        for target, (a, b) in _BEAM_ALIASES.items():
+            if target in el.params and target not in section and a in section and b in section:
+                section[target] = _finite_positive(a, section[a]) * _finite_positive(b, section[b])
+        geometry = set(el.manifest["geometry"])
+        par = np.empty((n, len(el.params)))
+        for j, p in enumerate(el.params):
+            if p in section:
+                val = section[p]
+            elif p in geometry:
+                val = self._geometry(el, conn, p)
+            else:
+                raise ModelError(f"{el.name}: section parameter {p!r} missing; give {', '.join(el.params)}"
+                                 + (" (or E, A, I, rho for beams)" if "EA" in el.params else ""))
+            arr = np.broadcast_to(np.asarray(val, dtype=float), (n,))
+            if p == "nu":
+                if not np.all(np.isfinite(arr)) or np.any(arr <= -1) or np.any(arr >= 0.5):
+                    raise ModelError(f"{el.name}: Poisson ratio nu = {val!r} must be in (−1, 0.5)")
+            else:
+                _finite_positive(p, arr)
+            par[:, j] = arr
+        unknown = set(section) - set(el.params) - {a for pair in _BEAM_ALIASES.values() for a in pair}
+        if unknown:
+            raise ModelError(f"{el.name}: unknown section parameters {sorted(unknown)}; this element takes {el.params}")
+        es = ElementSet(el, conn, par, el.name)
+        self.element_sets.append(es)
+        return es
+
+    def _geometry(self, el: Element, conn: np.ndarray, p: str) -> np.ndarray:
+        pos = np.array([[self.node_vectors[int(k)]["r"] for k in row] for row in conn])
+        if p == "L":  # beams: chord length between the end nodes (mesh helpers pass arc lengths)
+            return np.linalg.norm(pos[:, -1] - pos[:, 0], axis=1)
+        if p == "a":
+            return np.linalg.norm(pos[:, 1] - pos[:, 0], axis=1)
+        if p == "b":
+            return np.linalg.norm(pos[:, -1] - pos[:, 0], axis=1)
+        raise ModelError(f"{el.name}: geometry parameter {p!r} must be given explicitly")
+
+    # ------------------------------------------------------------------ constraints
+    def fix(self, node: int, vector: str = "r", components: Iterable[int] | None = None,
+            value: Sequence[float] | float | None = None) -> None:
+        """Prescribe coordinates of ``node``'s ``vector`` (default: keep their reference values)."""
+        self._check_node(node, vector)
+        comps = list(range(self.m)) if components is None else [int(c) for c in components]
+        vals = [None] * len(comps) if value is None else list(np.broadcast_to(np.asarray(value, float), (len(comps),)))
+        for c, v in zip(comps, vals):
+            if not 0 <= c < self.m:
+                raise ModelError(f"component {c} out of range for m = {self.m}")
+            if v is not None and not math.isfinite(v):
+                raise ModelError(f"prescribed value {v} for node {node} {vector}.{COMPONENTS[c]} is not finite")
+            self.fixed[(node, vector, c)] = v
+
+    def clamp(self, node: int) -> None:
+        """Fix the position and every slope of ``node``."""
+        self._check_node(node)
+        for vec in self.node_vectors[node]:
+            self.fix(node, vec)
+
+    def pin(self, node: int) -> None:
+        """Fix the position of ``node`` (slopes free): a pin to the ground."""
+        self.fix(node, "r")
+
+    def joint(self, a: int, b: int, kind: str = "rigid") -> None:
+        """Connect two nodes exactly: 'pin' shares r; 'rigid' shares every vector of both nodes."""
+        self._check_node(a)
+        self._check_node(b)
+        if kind == "pin":
+            vecs = ("r",)
+        elif kind == "rigid":
+            if set(self.node_vectors[a]) != set(self.node_vectors[b]):
+                raise ModelError(f"rigid joint {a}–{b}: the nodes carry different vectors")
+            vecs = tuple(sorted(self.node_vectors[a]))
+        else:
+            raise ModelError(f"joint kind {kind!r}: use 'pin' or 'rigid'")
+        for v in vecs:
+            if not np.allclose(self.node_vectors[a][v], self.node_vectors[b][v], rtol=1e-12, atol=1e-12):
+                raise ModelError(f"joint {a}–{b}: {v} differs at the reference "
+                                 f"({self.node_vectors[a][v]} vs {self.node_vectors[b][v]}); joined coordinates must coincide")
+        self.joints.append((a, b, vecs))
+
+    # ------------------------------------------------------------------ loads
+    def add_gravity(self, g: Sequence[float]) -> None:
+        """Gravity acceleration vector (m components); the exact Q = Q_FEM ⊗ g of every element."""
+        g = np.asarray(g, dtype=float)
+        if g.shape != (self.m,) or not np.all(np.isfinite(g)):
+            raise ModelError(f"gravity {g!r} must be {self.m} finite components")
+        self.gravity = g
+
+    def add_nodal_force(self, node: int, force: Sequence[float], vector: str = "r") -> None:
+        """A dead force on the position of a node (or a generalised force on a slope vector)."""
+        self._check_node(node, vector)
+        f = np.asarray(force, dtype=float)
+        if f.shape != (self.m,) or not np.all(np.isfinite(f)):
+            raise ModelError(f"nodal force {force!r} must be {self.m} finite components")
+        self.nodal_forces.append((node, vector, f))
+
+    def add_distributed_load(self, element_set: ElementSet, p: Sequence[float]) -> None:
+        """A dead load per unit reference length (beams) or area (plates) on every element of a set."""
+        idx = self.element_sets.index(element_set)
+        p = np.asarray(p, dtype=float)
+        p = np.broadcast_to(p, (element_set.n, self.m)).copy()
+        if not np.all(np.isfinite(p)):
+            raise ModelError("distributed load is not finite")
+        self.distributed.append((idx, p))
+
+    def build(self):
+        """Number coordinates, eliminate constraints, assemble constant blocks → ``System``."""
+        from .assembly import System
+        return System(self)
