@@ -65,8 +65,9 @@ def cmd_generate(args) -> int:
             spec, src = builtins[t]
             jobs.append((spec, src, out))
         else:
-            raise SystemExit(f"ancfgen generate: unknown element {t!r}; built-ins are {sorted(builtins)}, "
-                             "or pass a prototype file path ending in .py")
+            from ancfgen.runtime.errors import ElementNotFoundError  # exit code 2 and one line, like `show`
+            raise ElementNotFoundError(f"generate: unknown element {t!r}; built-ins are {sorted(builtins)}, "
+                                       "or pass a prototype file path ending in .py")
     # Generate everything in memory first: a failure leaves every output folder as it was.
     results = []
     for spec, src, out in jobs:
@@ -111,12 +112,15 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--c", action="store_true", help="print the C source")
     g.add_argument("--latex", action="store_true", help="print the formulas (Markdown + LaTeX)")
     p.set_defaults(func=cmd_show)
-    for name, mod, helptext in [("demo", "ancfgen.runtime.demo", "run the examples and write plots"),
+    for name, mod, helptext in [("demo", "ancfgen.examples.demo", "run the examples and write plots"),
                                 ("check", "ancfgen.generator.check", "check the paper's invariants on an element")]:
+        # These commands parse their own options (ancfgen demo --help).
         p = sub.add_parser(name, help=helptext, add_help=False)
-        p.add_argument("rest", nargs=argparse.REMAINDER)
-        p.set_defaults(func=lambda a, mod=mod: __import__(mod, fromlist=["main"]).main(a.rest))
-    args = parser.parse_args(argv)
+        p.set_defaults(func=lambda a, mod=mod: __import__(mod, fromlist=["main"]).main(a.rest), passthrough=True)
+    args, rest = parser.parse_known_args(argv)
+    if rest and not getattr(args, "passthrough", False):
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    args.rest = rest
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

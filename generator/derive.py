@@ -110,11 +110,12 @@ def _derive_quadratic(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
 
 def _derive_magnitude(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
     """W = ½k(e − e0)² with e = √e2: ∂W/∂u = ½k(1 − e0/e)∇e2,
-    ∂²W/∂u² = ½k[(1 − e0/e)∇²e2 + (e0/e)/(2e2) ∇e2∇e2ᵀ]; e0/e is set to 0 when e0 = 0 (straight reference)."""
+    ∂²W/∂u² = ½k[(1 − e0/e)∇²e2 + (e0/e³)/2 ∇e2∇e2ᵀ]; e0/e and e0/e³ are set to 0 when e0 = 0
+    (straight reference), which removes the 0/0 of an exactly straight state."""
     (e2,), (ref,) = term.measures, e0
     k = term.stiffness[0, 0]
     nu = u.rows
-    E2, ratio, kap = sp.Symbol("E2"), sp.Symbol("ratio"), sp.Symbol("kap")
+    E2, ratio = sp.Symbol("E2"), sp.Symbol("ratio")
     G = sp.Matrix([sp.Symbol(f"G{i}") for i in range(nu)])
     HH = {(i, j): sp.Symbol(f"HH{i}_{j}") for i, j in _upper(nu)}
     grad_e2 = sp.Matrix([e2]).jacobian(u).T
@@ -122,17 +123,20 @@ def _derive_magnitude(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
     up = _upper(nu)
     ratio_guard = Guard("ratio", f"const double ratio = ({ref} == 0.0) ? 0.0 : {ref} / sqrt(E2);",
                         "e0/e, zero for a straight reference (removes 0/0 at κ = 0)")
-    kap_guard = Guard("kap", f"const double kap = ({ref} == 0.0) ? 0.0 : sqrt(E2);", "e = √e2, needed only if e0 ≠ 0")
+    ratio3_guard = Guard("ratio3", f"const double ratio3 = ({ref} == 0.0) ? 0.0 : ratio / E2;",
+                         "e0/e³, zero for a straight reference (removes 0/0 at κ = 0)")
+    ratio3 = sp.Symbol("ratio3")
     c = k * (1 - ratio) / 2
     blocks = {
-        "energy": [Assign(["E2"], [e2]), kap_guard, Assign(["Wqp"], [k * (E2 - 2 * ref * kap + ref ** 2) / 2])],
+        # (√e2 − e0)² directly: the expanded e2 − 2e0√e2 + e0² cancels near a curved reference.
+        "energy": [Assign(["Wqp"], [k * (sp.sqrt(e2) - ref) ** 2 / 2])],
         "force": [Assign(["E2"] + [f"G{i}" for i in range(nu)], [e2] + list(grad_e2)), ratio_guard,
                   Assign([f"g[{i}]" for i in range(nu)], [c * G[i] for i in range(nu)])],
         "jacobian": [Assign(["E2"] + [f"G{i}" for i in range(nu)] + [f"HH{i}_{j}" for i, j in up],
-                            [e2] + list(grad_e2) + [hess_e2[i, j] for i, j in up]), ratio_guard,
+                            [e2] + list(grad_e2) + [hess_e2[i, j] for i, j in up]), ratio_guard, ratio3_guard,
                      Assign([f"g[{i}]" for i in range(nu)] + [f"H[{i}][{j}]" for i, j in up],
                             [c * G[i] for i in range(nu)]
-                            + [c * HH[i, j] + k * ratio / (4 * E2) * G[i] * G[j] for i, j in up])],
+                            + [c * HH[i, j] + k * ratio3 / 4 * G[i] * G[j] for i, j in up])],
         "measures": [Assign(["e[0]"], [sp.sqrt(e2)])],
     }
     # Pre-CSE formulas, as functions of u and e0 (for the formulas file and the reference evaluator).

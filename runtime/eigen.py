@@ -38,7 +38,14 @@ def natural_frequencies(system, n_modes: int = 6, q: np.ndarray | None = None, *
         raise SingularModelError("every coordinate is fixed: there are no free coordinates to vibrate")
     n_modes = min(n_modes, n if (dense or n <= DENSE_LIMIT) else n - 2)
     if dense or (dense is None and n <= DENSE_LIMIT):
-        w2, V = sla.eigh(K.toarray(), M.toarray(), subset_by_index=(0, n_modes - 1))
+        Kd, Md = K.toarray(), M.toarray()
+        try:
+            # Inverted problem M φ = μ K φ, μ = 1/ω²: the low modes are the largest μ, so their
+            # round-off is relative to μ_max instead of to the stiff (axial) ω²_max.
+            mu, V = sla.eigh(Md, Kd, subset_by_index=(n - n_modes, n - 1))
+            w2, V = 1.0 / mu[::-1], V[:, ::-1]
+        except sla.LinAlgError:  # K not positive definite (mechanism, buckled state)
+            w2, V = sla.eigh(Kd, Md, subset_by_index=(0, n_modes - 1))
     else:
         w2, V = spla.eigsh(K.tocsc(), k=n_modes, M=M.tocsc(), sigma=sigma, which="LM")
         order = np.argsort(w2)

@@ -156,31 +156,37 @@ class Element:
         return self.ffi.from_buffer("double[]", a, require_writable=writable)
 
     def _check(self, what: str, a, shape: tuple) -> np.ndarray:
+        """``a`` as a C-contiguous float64 array of ``shape``, or a KernelArgumentError saying why not."""
         arr = np.asarray(a)
-        if not np.issubdtype(arr.dtype, np.floating) and not np.issubdtype(arr.dtype, np.integer):
-            raise KernelArgumentError(f"{self.name}: {what} must be a real array, got dtype {arr.dtype}")
-        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        if arr.dtype.kind not in "fiu":  # checked before any cast: complex would lose its imaginary part
+            raise KernelArgumentError(f"{self.name}: {what} must be a real array of shape {shape}, "
+                                      f"got dtype {arr.dtype}")
         if arr.shape != shape:
             raise KernelArgumentError(f"{self.name}: {what} has shape {arr.shape}, expected {shape}")
-        return arr
+        return np.ascontiguousarray(arr, dtype=np.float64)
+
+    def _rows(self, what: str, a, n: int, width: int) -> np.ndarray:
+        """A per-element array (n, width); a single row (width,) applies to every element."""
+        arr = np.asarray(a)
+        if arr.ndim == 1 and arr.shape[0] == width and arr.dtype.kind in "fiu":
+            arr = np.broadcast_to(arr, (n, width))
+        return self._check(what, arr, (n, width))
 
     def _batch(self, q, par, e0=None):
         q = np.asarray(q)
         if q.ndim == 1:
             q = q[None, :]
-        n = q.shape[0]
+        n = q.shape[0] if q.ndim == 2 else 1
         q = self._check("q", q, (n, self.ndof))
-        par = np.asarray(par, dtype=float)
-        if par.ndim == 1:
-            par = np.broadcast_to(par, (n, par.shape[0]))
-        par = self._check("par", par, (n, len(self.params)))
+        par = self._rows("par", par, n, len(self.params))
         if e0 is None:
             return n, q, par
-        e0 = np.asarray(e0, dtype=float)
-        if e0.ndim == 1:
-            e0 = e0[None, :]
-        e0 = self._check("e0", e0, (n, self.n_measures))
-        return n, q, par, e0
+        return n, q, par, self._rows("e0", e0, n, self.n_measures)
+
+    def _params_only(self, par) -> tuple[int, np.ndarray]:
+        arr = np.asarray(par)
+        n = arr.shape[0] if arr.ndim == 2 else 1
+        return n, self._rows("par", par, n, len(self.params))
 
     # Convenience wrappers (checked, allocate their outputs). Hot loops use ptr() and kernel().
     def measures(self, q, par) -> np.ndarray:
@@ -210,31 +216,26 @@ class Element:
         return f, K
 
     def mass(self, par) -> np.ndarray:
-        par = np.asarray(par, dtype=float)
-        par = par[None, :] if par.ndim == 1 else par
-        n = par.shape[0]
-        par = self._check("par", par, (n, len(self.params)))
+        """M_ANC = M_FEM ⊗ I per element."""
+        n, par = self._params_only(par)
         out = np.empty((n, self.ndof, self.ndof))
         self.kernel("mass")(n, self.ptr(par), self.ptr(out, True))
         return out
 
     def distributed_load(self, par, p) -> np.ndarray:
         """(∫ s) ⊗ p per element; gravity is p = density · g."""
-        par = np.asarray(par, dtype=float)
-        par = par[None, :] if par.ndim == 1 else par
-        n = par.shape[0]
-        par = self._check("par", par, (n, len(self.params)))
-        p = np.asarray(p, dtype=float)
-        p = self._check("p", np.broadcast_to(p, (n, self.m)) if p.ndim == 1 else p, (n, self.m))
+        n, par = self._params_only(par)
+        p = self._rows("p", p, n, self.m)
         out = np.empty((n, self.ndof))
         self.kernel("load")(n, self.ptr(par), self.ptr(p), self.ptr(out, True))
         return out
 
     def shape(self, xi, par) -> np.ndarray:
         """Shape functions s_i at reference points ξ (npts × dim) of one element."""
-        xi = np.asarray(xi, dtype=float).reshape(-1, self.dim)
-        xi = self._check("xi", xi, xi.shape)
-        pe = self._check("par", np.asarray(par, dtype=float), (len(self.params),))
+        xi = np.asarray(xi)
+        xi = self._check("xi", xi.reshape(-1, self.dim) if xi.dtype.kind in "fiu" else xi,
+                         (xi.size // self.dim, self.dim))
+        pe = self._check("par", par, (len(self.params),))
         out = np.empty((xi.shape[0], self.n_shape))
         self.kernel("shape")(xi.shape[0], self.ptr(xi), self.ptr(pe), self.ptr(out, True))
         return out

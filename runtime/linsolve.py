@@ -18,7 +18,7 @@ from scipy.sparse.linalg import splu
 from .errors import SingularModelError
 
 BAND_LIMIT = 48  # half-bandwidth above which SuperLU is used
-PIVOT_TOL = 1e-13  # |pivot| / max |pivot| below which the matrix is declared singular
+PIVOT_TOL = 1e-14  # |pivot| / max |pivot| below which the matrix is declared singular (round-off level)
 
 
 class Pattern:
@@ -144,13 +144,16 @@ class Factorization:
 
     def _check(self, info: int, diag: np.ndarray, perm: np.ndarray) -> None:
         dmax = float(diag.max()) if diag.size else 0.0
+        if not np.isfinite(dmax):
+            raise SingularModelError("the iteration matrix contains non-finite values (NaN/inf): an element is "
+                                     "degenerate (zero length, |r'| = 0) or the state has diverged")
         bad = np.nonzero(diag <= PIVOT_TOL * max(dmax, 1e-300))[0]
-        if info > 0 or bad.size or not np.isfinite(dmax):
+        if info > 0 or bad.size:
             cols = sorted({int(perm[j]) for j in (list(bad[:8]) + ([info - 1] if info > 0 else []))})
             names = ", ".join(self.p.labels(c) for c in cols[:8])
             raise SingularModelError(
-                f"tangent matrix is singular (zero pivot for {len(cols)}{'+' if bad.size > 8 else ''} free "
-                f"coordinate(s): {names}): the model is under-constrained — fix or connect these coordinates "
+                f"the model is under-constrained: the tangent is singular, with zero pivots at {len(cols)}"
+                f"{'+' if bad.size > 8 else ''} free coordinate(s) {names}. Fix or connect these coordinates "
                 "(a rigid-body motion or an unloaded mechanism is free)")
 
     def solve(self, b: np.ndarray) -> np.ndarray:

@@ -25,15 +25,19 @@ _BEAM_ALIASES = {"EA": ("E", "A"), "EI": ("E", "I"), "rhoA": ("rho", "A")}
 
 
 def _finite_positive(name: str, value, allow_zero: bool = False) -> np.ndarray:
+    """The value as an array, or a ModelError naming the first offending entry."""
     a = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(a)):
-        raise ModelError(f"parameter {name} = {value!r} is not finite")
-    if np.any(a < 0) or (not allow_zero and np.any(a == 0)):
-        raise ModelError(f"parameter {name} = {value!r} must be {'≥' if allow_zero else '>'} 0")
+    bad = ~np.isfinite(a) | (a < 0) | ((a == 0) if not allow_zero else False)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        v = float(a.flat[k])
+        where = f" (element {k})" if a.ndim and a.size > 1 else ""
+        why = "is not finite" if not math.isfinite(v) else f"must be {'≥' if allow_zero else '>'} 0"
+        raise ModelError(f"parameter {name} = {v!r}{where} {why}")
     return a
 
 
-@dataclass
+@dataclass(eq=False)
 class ElementSet:
     """Elements of one type sharing a kernel; ``connectivity[e]`` lists the element's nodes."""
 
@@ -199,7 +203,9 @@ class Model:
 
     def add_distributed_load(self, element_set: ElementSet, p: Sequence[float]) -> None:
         """A dead load per unit reference length (beams) or area (plates) on every element of a set."""
-        idx = self.element_sets.index(element_set)
+        idx = next((i for i, es in enumerate(self.element_sets) if es is element_set), None)
+        if idx is None:
+            raise ModelError("add_distributed_load: that element set does not belong to this model")
         p = np.asarray(p, dtype=float)
         p = np.broadcast_to(p, (element_set.n, self.m)).copy()
         if not np.all(np.isfinite(p)):

@@ -155,10 +155,7 @@ void spatial_cable_energy(int n, const double *restrict q, const double *restric
                 const double e0_bending_0 = e0e[5 + p * 1 + 0];
 
 
-                const double E2 = (((rx0*rxx1 - rx1*rxx0)*(rx0*rxx1 - rx1*rxx0)) + ((-rx0*rxx2 + rx2*rxx0)*(-rx0*rxx2 + rx2*rxx0)) + ((rx1*rxx2 - rx2*rxx1)*(rx1*rxx2 - rx2*rxx1)))/(((rx0*rx0) + (rx1*rx1) + (rx2*rx2))*((rx0*rx0) + (rx1*rx1) + (rx2*rx2))*((rx0*rx0) + (rx1*rx1) + (rx2*rx2)));
-                /* e = √e2, needed only if e0 ≠ 0 */
-                const double kap = (e0_bending_0 == 0.0) ? 0.0 : sqrt(E2);
-                const double Wqp = (0.5)*P_EI*(E2 + (e0_bending_0*e0_bending_0) - 2.0*e0_bending_0*kap);
+                const double Wqp = (0.5)*P_EI*((-e0_bending_0 + sqrt(((rx0*rxx1 - rx1*rxx0)*(rx0*rxx1 - rx1*rxx0)) + ((-rx0*rxx2 + rx2*rxx0)*(-rx0*rxx2 + rx2*rxx0)) + ((rx1*rxx2 - rx2*rxx1)*(rx1*rxx2 - rx2*rxx1)))/(((rx0*rx0) + (rx1*rx1) + (rx2*rx2))*sqrt((rx0*rx0) + (rx1*rx1) + (rx2*rx2))))*(-e0_bending_0 + sqrt(((rx0*rxx1 - rx1*rxx0)*(rx0*rxx1 - rx1*rxx0)) + ((-rx0*rxx2 + rx2*rxx0)*(-rx0*rxx2 + rx2*rxx0)) + ((rx1*rxx2 - rx2*rxx1)*(rx1*rxx2 - rx2*rxx1)))/(((rx0*rx0) + (rx1*rx1) + (rx2*rx2))*sqrt((rx0*rx0) + (rx1*rx1) + (rx2*rx2)))));
 
                 We += wJ[p] * Wqp;
             }
@@ -454,42 +451,44 @@ void spatial_cable_force_jacobian(int n, const double *restrict q, const double 
                 const double HH5_5 = ta4*(ta44 + ta47);
                 /* e0/e, zero for a straight reference (removes 0/0 at κ = 0) */
                 const double ratio = (e0_bending_0 == 0.0) ? 0.0 : e0_bending_0 / sqrt(E2);
-                const double tc0 = G0*P_EI;
-                const double tc1 = 0.5 - 0.5*ratio;
-                const double tc2 = P_EI*tc1;
-                const double tc3 = (0.25)*ratio/E2;
-                const double tc4 = P_EI*tc3;
-                const double tc5 = tc0*tc3;
-                const double tc6 = G1*tc4;
-                const double tc7 = G2*tc4;
-                const double tc8 = G3*tc4;
-                g[0] = tc0*tc1;
-                g[1] = G1*tc2;
-                g[2] = G2*tc2;
-                g[3] = G3*tc2;
-                g[4] = G4*tc2;
-                g[5] = G5*tc2;
-                H[0][0] = (G0*G0)*tc4 + HH0_0*tc2;
-                H[0][1] = G1*tc5 + HH0_1*tc2;
-                H[0][2] = G2*tc5 + HH0_2*tc2;
-                H[0][3] = G3*tc5 + HH0_3*tc2;
-                H[0][4] = G4*tc5 + HH0_4*tc2;
-                H[0][5] = G5*tc5 + HH0_5*tc2;
-                H[1][1] = (G1*G1)*tc4 + HH1_1*tc2;
-                H[1][2] = G2*tc6 + HH1_2*tc2;
-                H[1][3] = G3*tc6 + HH1_3*tc2;
-                H[1][4] = G4*tc6 + HH1_4*tc2;
-                H[1][5] = G5*tc6 + HH1_5*tc2;
-                H[2][2] = (G2*G2)*tc4 + HH2_2*tc2;
-                H[2][3] = G3*tc7 + HH2_3*tc2;
-                H[2][4] = G4*tc7 + HH2_4*tc2;
-                H[2][5] = G5*tc7 + HH2_5*tc2;
-                H[3][3] = (G3*G3)*tc4 + HH3_3*tc2;
-                H[3][4] = G4*tc8 + HH3_4*tc2;
-                H[3][5] = G5*tc8 + HH3_5*tc2;
-                H[4][4] = (G4*G4)*tc4 + HH4_4*tc2;
-                H[4][5] = G4*G5*tc4 + HH4_5*tc2;
-                H[5][5] = (G5*G5)*tc4 + HH5_5*tc2;
+                /* e0/e³, zero for a straight reference (removes 0/0 at κ = 0) */
+                const double ratio3 = (e0_bending_0 == 0.0) ? 0.0 : ratio / E2;
+                const double td0 = G0*P_EI;
+                const double td1 = 0.5 - 0.5*ratio;
+                const double td2 = P_EI*td1;
+                const double td3 = (0.25)*ratio3;
+                const double td4 = P_EI*td3;
+                const double td5 = td0*td3;
+                const double td6 = G1*td4;
+                const double td7 = G2*td4;
+                const double td8 = G3*td4;
+                g[0] = td0*td1;
+                g[1] = G1*td2;
+                g[2] = G2*td2;
+                g[3] = G3*td2;
+                g[4] = G4*td2;
+                g[5] = G5*td2;
+                H[0][0] = (G0*G0)*td4 + HH0_0*td2;
+                H[0][1] = G1*td5 + HH0_1*td2;
+                H[0][2] = G2*td5 + HH0_2*td2;
+                H[0][3] = G3*td5 + HH0_3*td2;
+                H[0][4] = G4*td5 + HH0_4*td2;
+                H[0][5] = G5*td5 + HH0_5*td2;
+                H[1][1] = (G1*G1)*td4 + HH1_1*td2;
+                H[1][2] = G2*td6 + HH1_2*td2;
+                H[1][3] = G3*td6 + HH1_3*td2;
+                H[1][4] = G4*td6 + HH1_4*td2;
+                H[1][5] = G5*td6 + HH1_5*td2;
+                H[2][2] = (G2*G2)*td4 + HH2_2*td2;
+                H[2][3] = G3*td7 + HH2_3*td2;
+                H[2][4] = G4*td7 + HH2_4*td2;
+                H[2][5] = G5*td7 + HH2_5*td2;
+                H[3][3] = (G3*G3)*td4 + HH3_3*td2;
+                H[3][4] = G4*td8 + HH3_4*td2;
+                H[3][5] = G5*td8 + HH3_5*td2;
+                H[4][4] = (G4*G4)*td4 + HH4_4*td2;
+                H[4][5] = G4*G5*td4 + HH4_5*td2;
+                H[5][5] = (G5*G5)*td4 + HH5_5*td2;
 
                 for (int a = 0; a < 6; ++a)
                     for (int b = 0; b < a; ++b) H[a][b] = H[b][a];
