@@ -1,8 +1,10 @@
-"""Independent reference solutions for the ancfgen test-suite.
+"""Independent reference solutions for the tests, the examples and the demo.
 
-Everything here uses numpy/scipy only and deliberately does **not** import
+Everything here uses numpy/scipy only and deliberately imports nothing else of
 ``ancfgen``: these are the yardsticks the generated elements are measured
-against, so they must not share code (or bugs) with the generator.
+against, so they must not share code (or bugs) with the generator or the
+runtime. (It lives in the package so that the installed demo can print the
+same references the tests use.)
 
 Contents
 --------
