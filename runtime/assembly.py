@@ -157,7 +157,8 @@ class System:
             s = self.sets[si]
             Q = s.el.distributed_load(s.par, p)
             self.F_ext += np.bincount(s.flat, Q.ravel(), minlength=self.n)
-        self._f = np.empty(self.n)
+        for si, Q in model.element_forces:
+            self.F_ext += np.bincount(self.sets[si].flat, Q.ravel(), minlength=self.n)
 
     # ------------------------------------------------------------------ bookkeeping
     def label(self, g: int) -> str:

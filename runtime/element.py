@@ -96,6 +96,18 @@ class Element:
         # Local coordinate index of (node, dof vector, component) — the element's q layout.
         self.local_index = {(c["node"], c["vector"], c["component"]): c["index"] for c in man["coordinates"]}
 
+    @property
+    def node_reference(self) -> list[tuple[float, ...]]:
+        """Reference coordinates (ξ or ξ, η in [0, 1]) of the element's nodes, in node order."""
+        nr = self.manifest["prototype"].get("node_reference")
+        if nr is not None:
+            return [tuple(float(c) for c in p) for p in nr]
+        if self.dim == 1 and self.n_nodes == 2:
+            return [(0.0,), (1.0,)]
+        if self.dim == 2 and self.n_nodes == 4:  # the rectangle prototypes' corner order
+            return [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]
+        raise ElementNotFoundError(f"{self.name}: the manifest gives no node reference coordinates; regenerate it")
+
     def __repr__(self) -> str:
         return f"<Element {self.name}: {self.ndof} DOF, m={self.m}, from {self.directory}>"
 

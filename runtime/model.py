@@ -63,6 +63,7 @@ class Model:
     gravity: np.ndarray | None = None
     nodal_forces: list[tuple[int, str, np.ndarray]] = field(default_factory=list)
     distributed: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (set index, p per element)
+    element_forces: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (set index, Q per element)
 
     def __post_init__(self):
         if self.m not in (2, 3):
@@ -201,11 +202,25 @@ class Model:
             raise ModelError(f"nodal force {force!r} must be {self.m} finite components")
         self.nodal_forces.append((node, vector, f))
 
-    def add_distributed_load(self, element_set: ElementSet, p: Sequence[float]) -> None:
-        """A dead load per unit reference length (beams) or area (plates) on every element of a set."""
+    def _set_index(self, element_set: ElementSet, what: str) -> int:
         idx = next((i for i, es in enumerate(self.element_sets) if es is element_set), None)
         if idx is None:
-            raise ModelError("add_distributed_load: that element set does not belong to this model")
+            raise ModelError(f"{what}: that element set does not belong to this model")
+        return idx
+
+    def add_element_forces(self, element_set: ElementSet, Q) -> None:
+        """Dead generalized forces per element, Q[e] in the element's coordinate order (n_el × ndof);
+        e.g. the consistent load of a line load along a plate edge."""
+        idx = self._set_index(element_set, "add_element_forces")
+        Q = np.asarray(Q, dtype=float)
+        if Q.shape != (element_set.n, element_set.element.ndof) or not np.all(np.isfinite(Q)):
+            raise ModelError(f"element forces must be finite with shape {(element_set.n, element_set.element.ndof)}, "
+                             f"got {Q.shape}")
+        self.element_forces.append((idx, Q.copy()))
+
+    def add_distributed_load(self, element_set: ElementSet, p: Sequence[float]) -> None:
+        """A dead load per unit reference length (beams) or area (plates) on every element of a set."""
+        idx = self._set_index(element_set, "add_distributed_load")
         p = np.asarray(p, dtype=float)
         p = np.broadcast_to(p, (element_set.n, self.m)).copy()
         if not np.all(np.isfinite(p)):

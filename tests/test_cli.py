@@ -57,7 +57,8 @@ def test_show_summary():
     assert "prototype hermite_beam" in out
     for kind in ("energy", "force", "jacobian", "measures"):
         assert f"ops {kind}:" in out and "before CSE" in out
-    d = ROOT / "generated" / "planar_beam"
+    from ancfgen.runtime.element import load_element
+    d = load_element("planar_beam").directory  # the installed package's copy
     for fn in ("planar_beam.c", "planar_beam.h", "manifest.json", "formulas.md"):
         assert str(d / fn) in out
 
