@@ -97,13 +97,28 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
               newton: str = "modified", atol: float = 1e-10, rtol: float = 1e-10, max_iter: int = 12,
               min_step: float | None = None, outputs: Sequence[int] = (), save_every: int = 1,
               v0: np.ndarray | None = None, q0: np.ndarray | None = None, output_file: str | Path | None = None,
-              progress: bool | None = None) -> DynamicResult:
+              progress: bool | None = None, engine: str = "auto", refresh: str = "reference") -> DynamicResult:
     """Integrate from the reference (or ``q0``) at rest (or ``v0``) to ``t_end`` with step ``h``.
 
     ``outputs``: global coordinate indices to record (``system.index(node, 'r', 1)``); the energies
     are always recorded. ``output_file``: a CSV written as the run goes (an interrupted run keeps
     its rows). Convergence: ‖Δq‖ ≤ atol + rtol‖q‖ on the free coordinates.
+
+    ``engine``: 'python' (this function's loop), 'native' (the same loop in C, runtime/native.py;
+    needs a banded pattern) or 'auto' (native when the pattern is banded and the engine builds).
+    ``refresh`` (native only): the modified-Newton refresh policy, 'reference' (the rule below) or
+    'contraction' (keep the matrix across steps, refresh it when ‖Δq_k‖/‖Δq_k−1‖ exceeds
+    native.THETA_MAX, see native.c).
     """
+    if engine != "python":
+        from .native import integrate_native, use_native
+        if use_native(system, engine):
+            return integrate_native(system, t_end, h, rho_inf=rho_inf, scheme=scheme, newton=newton, atol=atol,
+                                    rtol=rtol, max_iter=max_iter, min_step=min_step, outputs=outputs,
+                                    save_every=save_every, v0=v0, q0=q0, output_file=output_file,
+                                    progress=progress, refresh=refresh)
+    if refresh != "reference":
+        raise ValueError(f"refresh {refresh!r}: the Python engine has only the 'reference' policy")
     if not (np.isfinite(h) and h > 0 and np.isfinite(t_end) and t_end > 0):
         raise ValueError(f"time step h = {h} and end time t_end = {t_end} must be positive and finite")
     if scheme == "newmark":

@@ -127,6 +127,8 @@ class Model:
             else:
                 _finite_positive(p, arr)
             par[:, j] = arr
+        if el.dim == 2 and len(el.node_reference) == 4:
+            self._check_rectangles(el, conn, par)
         unknown = set(section) - set(el.params) - {a for pair in _BEAM_ALIASES.values() for a in pair}
         if unknown:
             raise ModelError(f"{el.name}: unknown section parameters {sorted(unknown)}; this element takes {el.params}")
@@ -134,14 +136,40 @@ class Model:
         self.element_sets.append(es)
         return es
 
+    def _check_rectangles(self, el: Element, conn: np.ndarray, par: np.ndarray) -> None:
+        """Rectangle elements (BFS, ACM) need rectangular reference elements with sides a, b."""
+        ref = np.array(el.node_reference)
+        pos = np.array([[self.node_vectors[int(k)]["r"] for k in row] for row in conn])
+        i0 = int(np.argmin(ref.sum(axis=1)))
+        ia = int(np.argmin(np.abs(ref - (1, 0)).sum(axis=1)))
+        ib = int(np.argmin(np.abs(ref - (0, 1)).sum(axis=1)))
+        ic = int(np.argmin(np.abs(ref - (1, 1)).sum(axis=1)))
+        ea, eb = pos[:, ia] - pos[:, i0], pos[:, ib] - pos[:, i0]
+        la, lb = np.linalg.norm(ea, axis=1), np.linalg.norm(eb, axis=1)
+        a, b = par[:, el.params.index("a")], par[:, el.params.index("b")]
+        size = np.maximum(la, lb)
+        for e in range(conn.shape[0]):
+            if la[e] * lb[e] == 0:
+                raise ModelError(f"{el.name}: element {e} has zero area")
+            cos = abs(ea[e] @ eb[e]) / (la[e] * lb[e])
+            gap = np.linalg.norm(pos[e, ic] - pos[e, i0] - ea[e] - eb[e])
+            if cos > 1e-9 or gap > 1e-9 * size[e]:
+                raise ModelError(f"{el.name}: element {e} is not a rectangle (corner angle "
+                                 f"{np.degrees(np.arccos(min(cos, 1.0))):.4g}°, corner gap {gap:.3g}); "
+                                 "these elements are exact only on rectangular meshes")
+            if abs(la[e] - a[e]) > 1e-9 * size[e] or abs(lb[e] - b[e]) > 1e-9 * size[e]:
+                raise ModelError(f"{el.name}: element {e} has sides {la[e]:.6g} × {lb[e]:.6g} but a = {a[e]:.6g}, "
+                                 f"b = {b[e]:.6g}")
+
     def _geometry(self, el: Element, conn: np.ndarray, p: str) -> np.ndarray:
         pos = np.array([[self.node_vectors[int(k)]["r"] for k in row] for row in conn])
         if p == "L":  # beams: chord length between the end nodes (mesh helpers pass arc lengths)
             return np.linalg.norm(pos[:, -1] - pos[:, 0], axis=1)
-        if p == "a":
-            return np.linalg.norm(pos[:, 1] - pos[:, 0], axis=1)
-        if p == "b":
-            return np.linalg.norm(pos[:, -1] - pos[:, 0], axis=1)
+        if p in ("a", "b") and el.dim == 2:  # side lengths of rectangle elements from their corners
+            ref = np.array(el.node_reference)
+            i0 = int(np.argmin(ref.sum(axis=1)))
+            i1 = int(np.argmin(np.abs(ref - ((1, 0) if p == "a" else (0, 1))).sum(axis=1)))
+            return np.linalg.norm(pos[:, i1] - pos[:, i0], axis=1)
         raise ModelError(f"{el.name}: geometry parameter {p!r} must be given explicitly")
 
     # ------------------------------------------------------------------ constraints
@@ -156,7 +184,15 @@ class Model:
                 raise ModelError(f"component {c} out of range for m = {self.m}")
             if v is not None and not math.isfinite(v):
                 raise ModelError(f"prescribed value {v} for node {node} {vector}.{COMPONENTS[c]} is not finite")
-            self.fixed[(node, vector, c)] = v
+            key = (node, vector, c)
+            if key in self.fixed:
+                ref = float(self.node_vectors[node][vector][c])
+                old = ref if self.fixed[key] is None else float(self.fixed[key])
+                new = ref if v is None else float(v)
+                if abs(old - new) > 1e-14 * (1 + abs(old)):
+                    raise ModelError(f"node {node} {vector}.{COMPONENTS[c]} is prescribed twice with different "
+                                     f"values ({old} and {new}): inconsistent boundary conditions")
+            self.fixed[key] = v
 
     def clamp(self, node: int) -> None:
         """Fix the position and every slope of ``node``."""

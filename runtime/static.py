@@ -69,25 +69,33 @@ def newton(system, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_i
 def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: float = 1e-10,
                  max_iter: int = 25, adaptive: bool = True, min_step: float = 1e-4,
                  criterion: str = "increment", rtol_residual: float = 1e-8,
-                 q_start: np.ndarray | None = None) -> StaticResult:
+                 q_start: np.ndarray | None = None, engine: str = "auto") -> StaticResult:
     """Equilibrium under the model's loads, reached in ``load_steps`` equal load increments.
 
     Returns the converged state and the Newton history (load factor, iteration, scaled increment,
     residual). A step that fails is halved while ``adaptive``; below ``min_step`` the solve stops
     with a ConvergenceError whose ``state`` is the last converged StaticResult.
+
+    ``engine``: 'python' (``newton`` above), 'native' (the same loop in C, runtime/native.py; needs
+    a banded pattern) or 'auto' (native when the pattern is banded and the engine builds).
     """
     if load_steps < 1:
         raise ValueError(f"load_steps = {load_steps} must be ≥ 1")
     if criterion not in ("increment", "both"):
         raise ValueError("criterion must be 'increment' or 'both'")
+    newton_step = newton
+    if engine != "python":
+        from .native import newton_native, use_native
+        if use_native(system, engine):
+            newton_step = newton_native
     q = (system.q0 if q_start is None else np.asarray(q_start, float)).copy()
     q[system.fixed_idx] = system.fixed_val
     result = StaticResult(q.copy(), 0.0, False)
     lam, step = 0.0, 1.0 / load_steps
     while lam < 1.0 - 1e-14:
         target = min(1.0, lam + step)
-        q_new, ok = newton(system, result.q, target, atol=atol, rtol=rtol, max_iter=max_iter,
-                           criterion=criterion, rtol_residual=rtol_residual, history=result.history)
+        q_new, ok = newton_step(system, result.q, target, atol=atol, rtol=rtol, max_iter=max_iter,
+                                criterion=criterion, rtol_residual=rtol_residual, history=result.history)
         if ok:
             lam = target
             result.q, result.load_factor = q_new, lam

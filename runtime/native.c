@@ -1,0 +1,709 @@
+/* ancfgen native engine: the static Newton loop and the generalized-α time loop in C.
+ *
+ * Hand-written (not generated). Built with runtime.compile.load_module from runtime/native.py
+ * (flags -O2 … -std=c99 -Wall -Werror, plus -O3 for this file). The Python versions in
+ * runtime/static.py and runtime/dynamic.py are the readable reference; this file implements the
+ * same equations, predictor and convergence tests, with every per-iteration step (gather,
+ * element kernels, scatter, band assembly, banded LU, substitution, vector updates, energies)
+ * done here. Status codes: ANC_OK, ANC_CHUNK (call again), ANC_NOCONV, ANC_SINGULAR (S->bad:
+ * band columns of the tiny pivots), ANC_NONFINITE.
+ *
+ * Element kernels are called through function pointers handed over as uintptr_t (from
+ * ffi_el.addressof(lib_el, symbol)); each element set has its dof map, reference measures e0,
+ * parameters, band positions and work buffers; Jacobians are evaluated S->block elements per
+ * kernel call, so the element-matrix buffer stays in L1 whatever n is.
+ *
+ * Storage. The reduced (free-coordinate) matrix lives in LAPACK band storage for dgbtrf:
+ * column-major, ldab = 2 kl + ku + 1 rows, entry A(i, j) at ab[kl + ku + i − j + j·ldab]; the
+ * first kl rows hold the fill-in of the factorisation. Band row i is free coordinate bandg[i]
+ * (the pattern's ordering). Element matrices are scattered with the pattern's precomputed
+ * positions (one per entry; dropped entries point at the dummy slot ab[ldab·nf]). The mass
+ * matrix (system.M_data, same storage) is also kept by diagonals for the products M·x.
+ *
+ * Banded LU (eliminate / factor_impl): right-looking Gaussian elimination with partial (row)
+ * pivoting, the algorithm of LAPACK's unblocked dgbtf2. For column j the pivot is the entry of
+ * largest magnitude among rows j … j + kl; rows are swapped across columns j … ju (ju = the last
+ * column the U factor can reach so far, ≤ j + kl + ku); the multipliers overwrite the
+ * sub-diagonal part of column j (L has unit diagonal and kl sub-diagonals) and the rank-1
+ * update touches columns j + 1 … ju, rows j + 1 … j + kl (contiguous in memory). U gets
+ * kl + ku super-diagonals. An exactly zero pivot column is skipped (as dgbtf2 does). Afterwards
+ * every |U_jj| is compared with PIVOT_TOL · max |U_jj| (the test of runtime/linsolve.py) and
+ * 1/U_jj is stored for the substitutions. solve_impl is dgbtrs without transposition: row swaps
+ * with forward elimination by L, then column-oriented back substitution with U. Cost:
+ * factorisation ≈ 2 nf kl (kl + ku) flops, substitution ≈ 2 nf (2 kl + ku). The routines are
+ * instantiated with compile-time bandwidths for kl = ku = 7 (planar beam) and 11 (spatial
+ * cable) and generically otherwise.
+ *
+ * In the Newton loops the assembly is interleaved with the elimination (tangent_factor_impl, a
+ * frontal pass): element blocks are assembled in order of their first band row just before the
+ * elimination reaches them, so the working set is a window of ~kl + ku columns and the cost per
+ * element stays flat when the band outgrows the caches.
+ *
+ * Everything between BEGIN CDEF and END CDEF is also the cffi cdef (native.py extracts it), so
+ * it may contain only typedefs and prototypes.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+/* BEGIN CDEF */
+typedef struct {
+    int nel, ndof, nmeas, npar;
+    const int64_t *dof;   /* (nel, ndof): global coordinate of each local coordinate */
+    const int32_t *pos;   /* (nel, ndof, ndof): band position of each element-matrix entry */
+    const double *e0;     /* (nel, nmeas) reference measures */
+    const double *par;    /* (nel, npar) parameters */
+    double *qe, *fe;      /* (nel, ndof) work: gathered coordinates, element forces */
+    double *Ke;           /* (block, ndof, ndof) work: element matrices of one block */
+    double *We;           /* (nel) work: element energies */
+    double *e0b, *parb;   /* (block, nmeas), (block, npar) work: rows of a permuted block */
+    const int32_t *order; /* (nel) processing order (ascending emin), or NULL: 0, 1, 2, … */
+    const int32_t *emin;  /* (nel) first band row of each element, processing order (−1: none) */
+    const int32_t *emax;  /* (nel) last band row of each element, processing order (−1: none) */
+    uintptr_t force, jacobian, energy;  /* kernel addresses */
+} anc_set;
+
+typedef struct {
+    int n;                /* all coordinates */
+    int nf;               /* free coordinates (band order) */
+    int kl, ku, ldab;
+    int nsets;
+    int block;            /* elements per Jacobian kernel call (keeps Ke in cache) */
+    anc_set *sets;
+    const int64_t *bandg; /* (nf) global coordinate of band row i */
+    const double *Mb;     /* mass matrix in band storage (system.M_data) */
+    const double *F;      /* (n) external dead loads F_ext */
+    const double *Qg;     /* (n) gravity loads Q_gravity */
+    double *ab;           /* (ldab nf + 1) iteration matrix / its LU */
+    int32_t *ipiv;        /* (nf) pivot rows */
+    double *f;            /* (n) work: internal forces */
+    double *rb, *yb;      /* (nf) work in band order */
+    double *Mdia;         /* (kl + ku + 1, nf) M by diagonals (anc_prepare) */
+    double *xpad;         /* (kl + nf + ku) zero-padded operand of anc_mass_matvec ... */
+    double *xb;           /* ... = xpad + kl (set by anc_prepare) */
+    double *dinv;         /* (nf) 1 / U_jj after anc_factor */
+    double pivot_tol;
+    int fact_valid;       /* ab holds the LU of the iteration matrix for step fact_h */
+    double fact_h;
+    int32_t *kpos;        /* (nsets) work of anc_tangent_factor */
+    int n_bad;            /* after a singular factorisation: number of bad pivots */
+    int32_t bad[8];       /* ... and the first of them (band columns) */
+} anc_sys;
+
+typedef struct {
+    /* time and step control */
+    double t, t_end, h, hh, min_step;
+    double am, af, gamma, beta, atol, rtol;
+    int max_iter, full, save_every, policy;
+    double theta_max;     /* policy 1: refresh when the contraction ‖Δq_k‖/‖Δq_k−1‖ exceeds it */
+    /* cumulative statistics */
+    int64_t step_no, iters, facts, reductions;
+    /* stop this call after max_steps steps (chunking for output files and progress) */
+    int64_t max_steps;
+    /* state (n): q, v, a and f(q); work (n): qk, fk */
+    double *q, *v, *a, *fq, *qk, *fk;
+    /* recording */
+    int n_out;
+    const int64_t *out_idx;
+    int rec_cap, n_rec;
+    double *rec_t, *rec_o, *rec_T, *rec_U, *rec_V;
+    /* on failure: the step that failed */
+    double fail_t, fail_h;
+} anc_dyn;
+
+int anc_eval_force(anc_sys *S, const double *q, double *f, double *U);
+int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double cM);
+int anc_factor(anc_sys *S);
+int anc_tangent_factor(anc_sys *S, const double *q, double *f, double cK, double cM);
+void anc_solve(anc_sys *S, double *b);
+void anc_prepare(anc_sys *S);
+void anc_mass_matvec(const anc_sys *S, double *y);
+int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rtol, int max_iter,
+                      int criterion, double rtol_residual, double *hist_inc, double *hist_res,
+                      int *n_iter);
+int anc_dyn_init(anc_sys *S, anc_dyn *D, int record);
+int anc_dyn_run(anc_sys *S, anc_dyn *D);
+/* END CDEF */
+
+enum { ANC_OK = 0, ANC_CHUNK = 1, ANC_NOCONV = 2, ANC_SINGULAR = 3, ANC_NONFINITE = 4 };
+
+typedef void (*anc_force_fn)(int, const double *, const double *, const double *, double *);
+typedef void (*anc_jac_fn)(int, const double *, const double *, const double *, double *, double *);
+typedef void (*anc_energy_fn)(int, const double *, const double *, const double *, double *);
+
+static int imin(int a, int b) { return a < b ? a : b; }
+static int imax(int a, int b) { return a > b ? a : b; }
+
+/* ------------------------------------------------------------------ element sets */
+
+static void gather(const anc_set *s, const double *q, int e_begin, int e_end)
+{
+    const int nd = s->ndof;
+    const int64_t *restrict dof = s->dof;
+    double *restrict qe = s->qe;
+    for (long k = (long)e_begin * nd; k < (long)e_end * nd; ++k)
+        qe[k] = q[dof[k]];
+}
+
+static void scatter_force(const anc_set *s, double *f, int e_begin, int e_end)
+{
+    const int nd = s->ndof;
+    const int64_t *restrict dof = s->dof;
+    const double *restrict fe = s->fe;
+    for (long k = (long)e_begin * nd; k < (long)e_end * nd; ++k)
+        f[dof[k]] += fe[k];
+}
+
+/* f = ∂U/∂q over all n coordinates; U (if not NULL) = strain energy. Returns 0. */
+int anc_eval_force(anc_sys *S, const double *q, double *f, double *U)
+{
+    memset(f, 0, sizeof(double) * (size_t)S->n);
+    double W = 0.0;
+    for (int si = 0; si < S->nsets; ++si) {
+        const anc_set *s = &S->sets[si];
+        gather(s, q, 0, s->nel);
+        ((anc_force_fn)s->force)(s->nel, s->qe, s->e0, s->par, s->fe);
+        scatter_force(s, f, 0, s->nel);
+        if (U) {
+            ((anc_energy_fn)s->energy)(s->nel, s->qe, s->e0, s->par, s->We);
+            for (int e = 0; e < s->nel; ++e) W += s->We[e];
+        }
+    }
+    if (U) *U = W;
+    return 0;
+}
+
+/* Elements k0 … k1 − 1 (in the set's processing order) of set s at q: Jacobian kernel on the
+ * block, f += element forces, ab += cK · element matrices (through the band positions). */
+static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double *q, double *f, double cK)
+{
+    const int nd = s->ndof, nd2 = s->ndof * s->ndof, nb = k1 - k0;
+    double *restrict qe = s->qe, *restrict fe = s->fe, *restrict ab = S->ab;
+    const double *e0p, *parp;
+    const int32_t *order = s->order;
+    if (order) {
+        for (int b = 0; b < nb; ++b) {
+            const long e = order[k0 + b];
+            for (int i = 0; i < nd; ++i) qe[(long)b * nd + i] = q[s->dof[e * nd + i]];
+            memcpy(s->e0b + (long)b * s->nmeas, s->e0 + e * s->nmeas, sizeof(double) * (size_t)s->nmeas);
+            memcpy(s->parb + (long)b * s->npar, s->par + e * s->npar, sizeof(double) * (size_t)s->npar);
+        }
+        e0p = s->e0b;
+        parp = s->parb;
+    } else {
+        const int64_t *restrict dof = s->dof + (long)k0 * nd;
+        for (long k = 0; k < (long)nb * nd; ++k) qe[k] = q[dof[k]];
+        e0p = s->e0 + (long)k0 * s->nmeas;
+        parp = s->par + (long)k0 * s->npar;
+    }
+    ((anc_jac_fn)s->jacobian)(nb, qe, e0p, parp, fe, s->Ke);
+    const double *restrict Ke = s->Ke;
+    for (int b = 0; b < nb; ++b) {
+        const long e = order ? order[k0 + b] : k0 + b;
+        const int64_t *restrict dof = s->dof + e * nd;
+        const int32_t *restrict pos = s->pos + e * nd2;
+        const double *restrict fb = fe + (long)b * nd, *restrict Kb = Ke + (long)b * nd2;
+        for (int i = 0; i < nd; ++i) f[dof[i]] += fb[i];
+        if (cK == 1.0)
+            for (int k = 0; k < nd2; ++k) ab[pos[k]] += Kb[k];
+        else
+            for (int k = 0; k < nd2; ++k) ab[pos[k]] += cK * Kb[k];
+    }
+}
+
+/* ab columns c0 … c1 − 1 ← cM · M (cM = 0: zero). */
+static void init_columns(anc_sys *S, int c0, int c1, double cM)
+{
+    if (c1 <= c0) return;
+    const long a = (long)c0 * S->ldab, b = (long)c1 * S->ldab;
+    double *restrict ab = S->ab;
+    const double *restrict Mb = S->Mb;
+    if (cM != 0.0)
+        for (long k = a; k < b; ++k) ab[k] = cM * Mb[k];
+    else
+        memset(ab + a, 0, sizeof(double) * (size_t)(b - a));
+}
+
+/* f(q) and ab = cK·K(q) + cM·M (reduced, band storage), unfactorised (anc_tangent_factor does
+ * the same interleaved with the factorisation). */
+int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double cM)
+{
+    init_columns(S, 0, S->nf, cM);
+    S->ab[(long)S->ldab * S->nf] = 0.0;  /* dummy slot */
+    memset(f, 0, sizeof(double) * (size_t)S->n);
+    for (int si = 0; si < S->nsets; ++si) {
+        const anc_set *s = &S->sets[si];
+        for (int k0 = 0; k0 < s->nel; k0 += S->block)
+            jac_block(S, s, k0, imin(s->nel, k0 + S->block), q, f, cK);
+    }
+    S->fact_valid = 0;
+    return 0;
+}
+
+/* ------------------------------------------------------------------ band matrices */
+
+#if defined(__GNUC__)
+#define ANC_INLINE static inline __attribute__((always_inline))
+#else
+#define ANC_INLINE static inline
+#endif
+
+/* The band routines are written once (the *_impl functions) and instantiated with
+ * compile-time kl, ku for the common beam bandwidths (kl = ku = 7: planar beam; 11: spatial
+ * cable), so that the inner loops have constant trip counts and unroll; other bandwidths use
+ * the same code with run-time kl, ku. */
+
+/* The mass matrix by diagonals: Mdia[r nf + i] = M(i, i − kl + r), r = 0 … kl + ku (zero
+ * outside the matrix), so y = M x is kl + ku + 1 contiguous multiply-adds over a block of rows
+ * against the zero-padded x (xpad[kl + j] = x_j): vectorisable, no store-to-load chains. */
+void anc_prepare(anc_sys *S)
+{
+    const int n = S->nf, kl = S->kl, ku = S->ku, ldab = S->ldab, kv = kl + ku, w = kl + ku + 1;
+    for (int r = 0; r < w; ++r)
+        for (int i = 0; i < n; ++i) {
+            const int j = i - kl + r;
+            S->Mdia[(long)r * n + i] = (j >= 0 && j < n) ? S->Mb[kv + i - j + (long)j * ldab] : 0.0;
+        }
+    memset(S->xpad, 0, sizeof(double) * (size_t)(n + kl + ku));
+    S->xb = S->xpad + kl;
+}
+
+ANC_INLINE void matvec_impl(const int n, const int kl, const int ku, const double *restrict D,
+                            const double *restrict xpad, double *restrict y)
+{
+    const int w = kl + ku + 1;
+    for (int i0 = 0; i0 < n; i0 += 512) {  /* row blocks: y stays in L1 across the diagonals */
+        const int m = imin(512, n - i0);
+        double *restrict yy = y + i0;
+        const double *restrict d0 = D + i0, *restrict x0 = xpad + i0;
+        for (int i = 0; i < m; ++i) yy[i] = d0[i] * x0[i];
+        for (int r = 1; r < w; ++r) {
+            const double *restrict d = D + (long)r * n + i0, *restrict x = xpad + i0 + r;
+            for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
+        }
+    }
+}
+
+/* y = M xb (xb = S->xb, band order). */
+void anc_mass_matvec(const anc_sys *S, double *y)
+{
+    const int n = S->nf, kl = S->kl, ku = S->ku;
+    if (kl == 7 && ku == 7) matvec_impl(n, 7, 7, S->Mdia, S->xpad, y);
+    else if (kl == 11 && ku == 11) matvec_impl(n, 11, 11, S->Mdia, S->xpad, y);
+    else matvec_impl(n, kl, ku, S->Mdia, S->xpad, y);
+}
+
+static double dot(int n, const double *x, const double *y)
+{
+    double s = 0.0;
+    for (int i = 0; i < n; ++i) s += x[i] * y[i];
+    return s;
+}
+
+/* Step j of the LU (dgbtf2): pivot search in column j, row swap over columns j … *ju, the
+ * multipliers, the rank-1 update. Returns the pivot U_jj (0 for an exactly zero column). */
+ANC_INLINE double eliminate(const int n, const int kl, const int ku, double *restrict ab,
+                            int32_t *restrict ipiv, const int j, int *ju_io)
+{
+    const int ldab = 2 * kl + ku + 1, kv = kl + ku;
+    double *restrict col = ab + (long)j * ldab + kv;  /* col[i] = A(j + i, j) */
+    const int interior = j + kl < n;  /* constant trip counts */
+    const int km = interior ? kl : n - 1 - j;
+    int jp = 0;
+    double amax = fabs(col[0]);
+    if (interior) {
+        for (int i = 1; i <= kl; ++i) {
+            const double v = fabs(col[i]);
+            if (v > amax) { amax = v; jp = i; }
+        }
+    } else {
+        for (int i = 1; i <= km; ++i) {
+            const double v = fabs(col[i]);
+            if (v > amax) { amax = v; jp = i; }
+        }
+    }
+    ipiv[j] = j + jp;
+    if (col[jp] == 0.0) return 0.0;  /* exactly singular column: caught by the pivot test */
+    const int ju = imax(*ju_io, imin(j + ku + jp, n - 1));
+    *ju_io = ju;
+    if (jp != 0) {  /* swap rows j and j + jp in columns j … ju (row stride ldab − 1) */
+        double *r1 = ab + kv + j + (long)j * (ldab - 1);
+        double *r2 = r1 + jp;
+        for (int c = 0; c <= ju - j; ++c) {
+            const long o = (long)c * (ldab - 1);
+            const double tmp = r1[o]; r1[o] = r2[o]; r2[o] = tmp;
+        }
+    }
+    const double piv = col[0], rp = 1.0 / piv;
+    if (interior) {
+        for (int i = 1; i <= kl; ++i) col[i] *= rp;
+        for (int c = j + 1; c <= ju; ++c) {
+            double *restrict cc = ab + (long)c * ldab + kv - (c - j);  /* cc[i] = A(j + i, c) */
+            const double u = cc[0];
+            for (int i = 1; i <= kl; ++i) cc[i] -= u * col[i];
+        }
+    } else {
+        for (int i = 1; i <= km; ++i) col[i] *= rp;
+        for (int c = j + 1; c <= ju; ++c) {
+            double *restrict cc = ab + (long)c * ldab + kv - (c - j);
+            const double u = cc[0];
+            for (int i = 1; i <= km; ++i) cc[i] -= u * col[i];
+        }
+    }
+    return piv;
+}
+
+ANC_INLINE void factor_impl(const int n, const int kl, const int ku, double *restrict ab,
+                            int32_t *restrict ipiv, double *restrict pivots)
+{
+    int ju = 0;
+    for (int j = 0; j < n; ++j) pivots[j] = eliminate(n, kl, ku, ab, ipiv, j, &ju);
+}
+
+/* The pivot test of runtime/linsolve.py (|U_jj| ≤ PIVOT_TOL · max |U_jj|, or not finite) on the
+ * pivots in S->dinv, which become 1 / U_jj for the solves. */
+static int finish_factor(anc_sys *S)
+{
+    const int n = S->nf;
+    double *restrict d = S->dinv;
+    S->n_bad = 0;
+    double dmax = 0.0;
+    for (int j = 0; j < n; ++j) {
+        const double v = fabs(d[j]);
+        if (!isfinite(v)) return ANC_NONFINITE;
+        if (v > dmax) dmax = v;
+    }
+    const double tol = S->pivot_tol * (dmax > 1e-300 ? dmax : 1e-300);
+    for (int j = 0; j < n; ++j) {
+        if (fabs(d[j]) <= tol) {
+            if (S->n_bad < 8) S->bad[S->n_bad] = j;
+            S->n_bad++;
+        } else {
+            d[j] = 1.0 / d[j];
+        }
+    }
+    return S->n_bad ? ANC_SINGULAR : ANC_OK;
+}
+
+/* LU of S->ab in place (see the header), then the pivot test. Returns ANC_OK, ANC_SINGULAR
+ * (S->n_bad, S->bad set) or ANC_NONFINITE. */
+int anc_factor(anc_sys *S)
+{
+    const int n = S->nf, kl = S->kl, ku = S->ku;
+    S->fact_valid = 0;
+    if (kl == 7 && ku == 7) factor_impl(n, 7, 7, S->ab, S->ipiv, S->dinv);
+    else if (kl == 11 && ku == 11) factor_impl(n, 11, 11, S->ab, S->ipiv, S->dinv);
+    else factor_impl(n, kl, ku, S->ab, S->ipiv, S->dinv);
+    return finish_factor(S);
+}
+
+/* Assembly interleaved with the factorisation (a frontal scheme): the element blocks are
+ * assembled in order of their first band row, each just before the elimination reaches it,
+ * and every ab column is initialised (cM · M) just before its first use. Step j needs rows
+ * j … j + kl complete, i.e. every element whose first row is ≤ j + kl; an element assembled
+ * earlier than that only touches rows and columns no elimination step has reached yet, so the
+ * result is the LU of the same matrix as anc_eval_tangent + anc_factor. The working set is a
+ * window of ~kl + ku columns and one element block, so the cost per element does not grow when
+ * the band outgrows the caches. */
+ANC_INLINE void tangent_factor_impl(anc_sys *S, const int kl, const int ku, const double *q, double *f,
+                                    double cK, double cM)
+{
+    const int n = S->nf;
+    int32_t *kpos = S->kpos;
+    int cinit = 0, ju = 0;
+    S->ab[(long)S->ldab * n] = 0.0;  /* dummy slot */
+    memset(f, 0, sizeof(double) * (size_t)S->n);
+    for (int si = 0; si < S->nsets; ++si) kpos[si] = 0;
+    for (int j = 0; j <= n; ++j) {
+        const int lim = j < n ? j + kl : INT32_MAX;  /* j = n: whatever is left (e.g. all-fixed elements) */
+        for (int si = 0; si < S->nsets; ++si) {
+            const anc_set *s = &S->sets[si];
+            while (kpos[si] < s->nel && s->emin[kpos[si]] <= lim) {
+                const int k0 = kpos[si], k1 = imin(s->nel, k0 + S->block);
+                int cmax = -1;
+                for (int k = k0; k < k1; ++k) cmax = imax(cmax, s->emax[k]);
+                const int upto = imin(n, cmax + 1);
+                if (upto > cinit) { init_columns(S, cinit, upto, cM); cinit = upto; }
+                jac_block(S, s, k0, k1, q, f, cK);
+                kpos[si] = k1;
+            }
+        }
+        if (j == n) break;
+        const int need = imin(n, j + kl + ku + 1);
+        if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
+        S->dinv[j] = eliminate(n, kl, ku, S->ab, S->ipiv, j, &ju);
+    }
+}
+
+/* f(q) and the LU of cK·K(q) + cM·M in one pass (see tangent_factor_impl), then the pivot test.
+ * Returns as anc_factor. */
+int anc_tangent_factor(anc_sys *S, const double *q, double *f, double cK, double cM)
+{
+    const int kl = S->kl, ku = S->ku;
+    S->fact_valid = 0;
+    if (kl == 7 && ku == 7) tangent_factor_impl(S, 7, 7, q, f, cK, cM);
+    else if (kl == 11 && ku == 11) tangent_factor_impl(S, 11, 11, q, f, cK, cM);
+    else tangent_factor_impl(S, kl, ku, q, f, cK, cM);
+    return finish_factor(S);
+}
+
+ANC_INLINE void solve_impl(const int n, const int kl, const int ku, const double *restrict ab,
+                           const int32_t *restrict ipiv, const double *restrict dinv, double *restrict b)
+{
+    const int ldab = 2 * kl + ku + 1, kv = kl + ku;
+    /* forward: b ← L⁻¹ P b, column by column (the row swaps interleaved, as dgbtrs). (Carrying the
+     * next row in a register instead was measured slower: the pivots here are 2–4 rows away.) */
+    int j = 0;
+    for (; j < n - 1 - kl; ++j) {
+        const int l = ipiv[j];
+        const double bl = b[l];
+        b[l] = b[j];
+        b[j] = bl;
+        const double *restrict col = ab + (long)j * ldab + kv;
+        for (int i = 1; i <= kl; ++i) b[j + i] -= bl * col[i];
+    }
+    for (; j < n - 1; ++j) {
+        const int l = ipiv[j];
+        const double bl = b[l];
+        b[l] = b[j];
+        b[j] = bl;
+        const double *restrict col = ab + (long)j * ldab + kv;
+        for (int i = 1; i < n - j; ++i) b[j + i] -= bl * col[i];
+    }
+    /* backward: U x = b, column-oriented, multiplying by the stored 1/U_jj */
+    for (j = n - 1; j >= kv; --j) {
+        const double *restrict col = ab + (long)j * ldab;  /* col[kv − k] = U(j − k, j) */
+        const double bj = b[j] * dinv[j];
+        b[j] = bj;
+        for (int k = 1; k <= kv; ++k) b[j - k] -= bj * col[kv - k];
+    }
+    for (; j >= 0; --j) {
+        const double *restrict col = ab + (long)j * ldab;
+        const double bj = b[j] * dinv[j];
+        b[j] = bj;
+        for (int k = 1; k <= j; ++k) b[j - k] -= bj * col[kv - k];
+    }
+}
+
+/* Solve (LU) x = b in place, b in band order (after a successful anc_factor). */
+void anc_solve(anc_sys *S, double *b)
+{
+    const int n = S->nf, kl = S->kl, ku = S->ku;
+    if (kl == 7 && ku == 7) solve_impl(n, 7, 7, S->ab, S->ipiv, S->dinv, b);
+    else if (kl == 11 && ku == 11) solve_impl(n, 11, 11, S->ab, S->ipiv, S->dinv, b);
+    else solve_impl(n, kl, ku, S->ab, S->ipiv, S->dinv, b);
+}
+
+/* ------------------------------------------------------------------ statics */
+
+/* Newton iterations at one load factor (runtime/static.py: newton). q (all coordinates) is
+ * updated in place. hist_inc / hist_res (max_iter) receive the scaled increment and the
+ * residual norm of each iteration; *n_iter their number. criterion 0: increment only;
+ * 1: also ‖R(q)‖ ≤ rtol_residual · max(‖λF‖, ‖f‖). Returns ANC_OK (converged), ANC_NOCONV
+ * (not converged, or a non-finite residual/increment), ANC_SINGULAR. */
+int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rtol, int max_iter,
+                      int criterion, double rtol_residual, double *hist_inc, double *hist_res,
+                      int *n_iter)
+{
+    const int nf = S->nf;
+    const int64_t *restrict g = S->bandg;
+    double *restrict f = S->f, *restrict rb = S->rb;
+    *n_iter = 0;
+    for (int it = 1; it <= max_iter; ++it) {
+        const int st = anc_tangent_factor(S, q, f, 1.0, 0.0);
+        double r2 = 0.0;
+        for (int i = 0; i < nf; ++i) {
+            const double r = f[g[i]] - lam * S->F[g[i]];
+            rb[i] = -r;
+            r2 += r * r;
+        }
+        const double rnorm = sqrt(r2);
+        *n_iter = it;
+        hist_res[it - 1] = rnorm;
+        if (!isfinite(rnorm)) { hist_inc[it - 1] = INFINITY; return ANC_NOCONV; }
+        if (st == ANC_SINGULAR) { *n_iter = it - 1; return ANC_SINGULAR; }  /* as in Python: not in the history */
+        if (st == ANC_NONFINITE) { hist_inc[it - 1] = INFINITY; return ANC_NOCONV; }
+        anc_solve(S, rb);
+        double dx2 = 0.0, q2 = 0.0;
+        for (int i = 0; i < nf; ++i) {
+            const double x = q[g[i]] + rb[i];
+            q[g[i]] = x;
+            dx2 += rb[i] * rb[i];
+            q2 += x * x;
+        }
+        const double inc = sqrt(dx2) / (atol + rtol * sqrt(q2));
+        hist_inc[it - 1] = inc;
+        if (!isfinite(inc)) return ANC_NOCONV;
+        if (inc <= 1.0) {
+            if (criterion == 0) return ANC_OK;
+            double fl2 = 0.0, ff2 = 0.0, rr2 = 0.0;
+            for (int i = 0; i < nf; ++i) {
+                fl2 += (lam * S->F[g[i]]) * (lam * S->F[g[i]]);
+                ff2 += f[g[i]] * f[g[i]];
+            }
+            double ref = sqrt(fl2 > ff2 ? fl2 : ff2);
+            if (!(ref > 1e-300)) ref = 1e-300;
+            anc_eval_force(S, q, f, NULL);
+            for (int i = 0; i < nf; ++i) {
+                const double r = f[g[i]] - lam * S->F[g[i]];
+                rr2 += r * r;
+            }
+            if (sqrt(rr2) <= rtol_residual * ref) return ANC_OK;
+        }
+    }
+    return ANC_NOCONV;
+}
+
+/* ------------------------------------------------------------------ dynamics */
+
+static void record(anc_sys *S, anc_dyn *D, double U)
+{
+    const int nf = S->nf, n = S->n, k = D->n_rec;
+    const int64_t *restrict g = S->bandg;
+    for (int i = 0; i < nf; ++i) S->xb[i] = D->v[g[i]];
+    anc_mass_matvec(S, S->yb);
+    double V = 0.0;
+    for (int i = 0; i < n; ++i) V -= D->q[i] * S->Qg[i];
+    D->rec_t[k] = D->t;
+    for (int j = 0; j < D->n_out; ++j) D->rec_o[(long)k * D->n_out + j] = D->q[D->out_idx[j]];
+    D->rec_T[k] = 0.5 * dot(nf, S->xb, S->yb);
+    D->rec_U[k] = U;
+    D->rec_V[k] = V;
+    D->n_rec = k + 1;
+}
+
+/* f(q0), the consistent initial acceleration M a0 = F − f(q0) on the free coordinates (LU of
+ * the band mass matrix), and (record ≠ 0) the record at t. */
+int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
+{
+    const int nf = S->nf, n = S->n;
+    const int64_t *restrict g = S->bandg;
+    double U = 0.0;
+    anc_eval_force(S, D->q, D->fq, record_now ? &U : NULL);
+    memcpy(S->ab, S->Mb, sizeof(double) * (size_t)S->ldab * (size_t)nf);
+    const int st = anc_factor(S);
+    S->fact_valid = 0;
+    if (st != ANC_OK) return st;
+    for (int i = 0; i < nf; ++i) S->rb[i] = S->F[g[i]] - D->fq[g[i]];
+    anc_solve(S, S->rb);
+    for (int i = 0; i < n; ++i) D->a[i] = 0.0;
+    for (int i = 0; i < nf; ++i) D->a[g[i]] = S->rb[i];
+    for (int i = 0; i < nf; ++i)
+        if (!isfinite(S->rb[i])) return ANC_NONFINITE;
+    if (record_now) record(S, D, U);
+    return ANC_OK;
+}
+
+/* The time loop of runtime/dynamic.py: integrate. Runs until t_end (ANC_OK), or for
+ * max_steps steps / until rec_cap records are written (ANC_CHUNK: call again), or a failure:
+ * ANC_NOCONV / ANC_NONFINITE (Newton failed even at min_step; D->q, v, a, t stay the last
+ * good state, fail_t / fail_h the failed step) or ANC_SINGULAR (S->bad).
+ *
+ * Newton refresh policies for modified Newton (full Newton refactors every iteration):
+ *   0 (reference, as runtime/dynamic.py): refresh the iteration matrix when there is none, the
+ *     step size changed, or from the 5th iteration of a step on;
+ *   1 (contraction): keep the matrix across steps; refresh it at the next iteration when the
+ *     contraction ‖Δq_k‖/‖Δq_k−1‖ of the current step exceeds theta_max (the rule of Exudyn's
+ *     modifiedNewtonContractivity; native.py sets theta_max), also when none exists or the step
+ *     size changed, and from iteration 8 on. */
+int anc_dyn_run(anc_sys *S, anc_dyn *D)
+{
+    const int nf = S->nf, n = S->n;
+    const int64_t *restrict g = S->bandg;
+    const double am = D->am, af = D->af, gamma = D->gamma, beta = D->beta;
+    const double t_end = D->t_end, t_stop = D->t_end - 1e-12 * D->t_end;
+    double *restrict q = D->q, *restrict v = D->v, *restrict a = D->a;
+    double *restrict qk = D->qk;
+    double *restrict rb = S->rb, *restrict xb = S->xb, *restrict yb = S->yb;
+    int64_t steps = 0;
+    int last_nonfinite = 0;
+    while (D->t < t_stop) {
+        if (steps >= D->max_steps || D->n_rec >= D->rec_cap) return ANC_CHUNK;
+        const double t = D->t;
+        const double hs = D->hh < t_end - t ? D->hh : t_end - t;
+        const double ib = 1.0 / (beta * hs * hs);
+        const double ca = (0.5 - beta) / beta;
+        const double c_m = (1.0 - am) * ib;
+        memcpy(qk, q, sizeof(double) * (size_t)n);
+        int converged = 0, nonfinite = 0, refresh = 0;
+        double inc_prev = 0.0;
+        for (int it = 1; it <= D->max_iter; ++it) {
+            int need_K;
+            if (D->full || !S->fact_valid || S->fact_h != hs) need_K = 1;
+            else if (D->policy == 0) need_K = it > 4;
+            else need_K = refresh || it >= 8;
+            double *fk = D->fk;
+            int st_fact = ANC_OK;
+            if (need_K) {
+                st_fact = anc_tangent_factor(S, qk, fk, 1.0 - af, c_m);
+            } else if (it == 1) {
+                fk = D->fq;  /* the predictor is q_n: f(q_k) = f(q_n), already known */
+            } else {
+                anc_eval_force(S, qk, fk, NULL);
+            }
+            /* R = M[(1 − α_m) a_k + α_m a_n] + (1 − α_f) f_k + α_f f_n − F on the free coordinates;
+             * a_k, a_n vanish on fixed coordinates, so the free–free M suffices */
+            for (int i = 0; i < nf; ++i) {
+                const int64_t gi = g[i];
+                const double aki = (qk[gi] - q[gi] - hs * v[gi]) * ib - ca * a[gi];
+                xb[i] = (1.0 - am) * aki + am * a[gi];
+            }
+            anc_mass_matvec(S, yb);
+            for (int i = 0; i < nf; ++i) {
+                const int64_t gi = g[i];
+                rb[i] = -(yb[i] + (1.0 - af) * fk[gi] + af * D->fq[gi] - S->F[gi]);
+            }
+            if (need_K) {
+                const int st = st_fact;
+                if (st == ANC_SINGULAR) { D->fail_t = t; D->fail_h = hs; return ANC_SINGULAR; }
+                if (st == ANC_NONFINITE) { nonfinite = 1; break; }
+                S->fact_valid = 1;
+                S->fact_h = hs;
+                D->facts++;
+                refresh = 0;
+            }
+            anc_solve(S, rb);
+            double dx2 = 0.0, q2 = 0.0;
+            for (int i = 0; i < nf; ++i) {
+                const int64_t gi = g[i];
+                const double x = qk[gi] + rb[i];
+                qk[gi] = x;
+                dx2 += rb[i] * rb[i];
+                q2 += x * x;
+            }
+            D->iters++;
+            const double inc = sqrt(dx2);
+            if (!isfinite(inc)) { nonfinite = 1; break; }
+            if (inc <= D->atol + D->rtol * sqrt(q2)) { converged = 1; break; }
+            if (D->policy == 1 && !need_K && it > 1 && inc > D->theta_max * inc_prev) refresh = 1;
+            inc_prev = inc;
+        }
+        if (!converged) {
+            S->fact_valid = 0;
+            last_nonfinite = nonfinite;
+            if (hs / 2 < D->min_step) {
+                D->fail_t = t;
+                D->fail_h = hs;
+                return last_nonfinite ? ANC_NONFINITE : ANC_NOCONV;
+            }
+            D->hh = hs / 2;
+            D->reductions++;
+            continue;
+        }
+        for (int i = 0; i < n; ++i) {
+            const double anew = (qk[i] - q[i] - hs * v[i]) * ib - ca * a[i];
+            v[i] += hs * ((1.0 - gamma) * a[i] + gamma * anew);
+            a[i] = anew;
+        }
+        memcpy(q, qk, sizeof(double) * (size_t)n);
+        D->t = t + hs;
+        D->step_no++;
+        steps++;
+        if (D->hh < D->h) D->hh = D->h < 2 * D->hh ? D->h : 2 * D->hh;
+        const int rec = (D->step_no % D->save_every == 0) || D->t >= t_stop;
+        double U = 0.0;
+        anc_eval_force(S, q, D->fq, rec ? &U : NULL);
+        if (rec) record(S, D, U);
+    }
+    return ANC_OK;
+}

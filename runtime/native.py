@@ -1,0 +1,396 @@
+"""The native engine: the static Newton loop and the generalized-α time loop run in C (native.c).
+
+Same equations, predictor, convergence tests and (by default) refresh policy as the readable
+Python versions (``static.newton``, ``dynamic.integrate``); the element kernels are called from C
+through function pointers, the iteration matrix is assembled in the pattern's LAPACK band
+storage and factorised by native.c's own banded LU with partial pivoting, with the assembly
+interleaved with the elimination (a frontal pass whose working set stays in cache). Only banded
+patterns are supported (``pattern.banded``); ``engine='auto'`` falls back to Python otherwise,
+and when the engine cannot be built.
+
+Everything the C loop needs (cffi structs, pointers into numpy buffers, kernel addresses) is
+created once per system (``_Context``, cached on the system and rebuilt when its arrays are
+replaced) and reused by later runs; a run creates only its state and record buffers.
+
+Differences from the Python engine, all deliberate:
+
+- a non-finite iteration matrix or increment is a failed Newton iteration (step reduction,
+  load-step halving, finally ConvergenceError), where Python's LAPACK path raises
+  SingularModelError;
+- the singular-pivot message maps band columns to global coordinates (band column → free
+  coordinate → label), also when fixed coordinates precede free ones;
+- modified Newton can use a contraction-based refresh (``refresh='contraction'``, documented in
+  native.c); the default ``'reference'`` is the rule of runtime/dynamic.py;
+- the first Newton iteration of a step reuses f(q_n) (the predictor is q_n): one force
+  evaluation less per step, bitwise the same result.
+"""
+from __future__ import annotations
+
+import csv
+import functools
+import logging
+import math
+import re
+import threading
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import ConvergenceError, SingularModelError
+from . import linsolve
+
+log = logging.getLogger("ancfgen")
+
+_SOURCE = Path(__file__).with_name("native.c")
+# -O3 for this hand-written file only (the generated kernels keep the default flags): the band
+# loops unroll and vectorise; at n = 64 the factorisation takes 7.2 µs instead of 13.9 µs and a
+# substitution 2.4 µs instead of 3.5 µs. Part of the cache key, like every flag.
+EXTRA_FLAGS: tuple[str, ...] = ("-O3",)
+BLOCK = 32  # elements per Jacobian-kernel call: the element matrices of a block stay in cache
+# Steps per C call: with an output file or a progress bar (rows and the bar are updated between
+# calls), and otherwise (a few ms of C at n = 1, so Ctrl-C is honoured; < 1 % overhead).
+CHUNK_STEPS = 1000
+CHUNK_STEPS_QUIET = 5000
+MAX_RECORDS = 1 << 20  # record buffer rows per C call
+REFRESH = {"reference": 0, "contraction": 1}
+# Contraction refresh threshold: refresh the iteration matrix when ‖Δq_k‖/‖Δq_k−1‖ > THETA_MAX.
+# Exudyn's modifiedNewtonContractivity rule uses 0.5; a refactorisation costs about four
+# modified iterations here (beams, n = 16 … 1024), and on the flexible pendulum 0.05 minimises
+# iterations + 4 × refactorisations (n = 16, 1 s: 5777 + 4·141 vs 6397 + 4·137 at 0.5).
+THETA_MAX = 0.05
+
+OK, CHUNK, NOCONV, SINGULAR, NONFINITE = range(5)
+_DTYPES = {"double": np.dtype(np.float64), "int64_t": np.dtype(np.int64), "int32_t": np.dtype(np.int32)}
+
+
+@functools.lru_cache(maxsize=None)
+def _engine():
+    """The compiled native engine (cffi module), built once per key by the kernel cache."""
+    from .compile import load_module
+    src = _SOURCE.read_text(encoding="utf-8")
+    m = re.search(r"/\* BEGIN CDEF \*/(.*?)/\* END CDEF \*/", src, re.S)
+    if m is None:  # pragma: no cover - a broken source file
+        raise RuntimeError(f"{_SOURCE}: no BEGIN CDEF / END CDEF block")
+    return load_module("ancfgen_native", src, m.group(1), extra_flags=EXTRA_FLAGS)
+
+
+_build_failed: list[str] = []
+
+
+def available() -> bool:
+    """True when the native engine can be built/loaded (a failure is logged once)."""
+    if _build_failed:
+        return False
+    try:
+        _engine()
+        return True
+    except Exception as exc:  # KernelBuildError and friends: fall back to Python
+        _build_failed.append(str(exc))
+        log.warning("native engine unavailable, using the Python engine: %s", exc)
+        return False
+
+
+def use_native(system, engine: str) -> bool:
+    """Dispatch rule of ``engine=``: 'python', 'native' (error if impossible), 'auto'."""
+    if engine == "python":
+        return False
+    if engine not in ("auto", "native"):
+        raise ValueError(f"engine {engine!r}: use 'auto', 'native' or 'python'")
+    if not system.pattern.banded:
+        if engine == "native":
+            raise ValueError(f"engine='native' needs a banded pattern (half-bandwidth {system.pattern.kl} here "
+                             "exceeds linsolve.BAND_LIMIT); use engine='auto' or 'python'")
+        return False
+    if engine == "native":
+        _engine()  # let a build error propagate
+        return True
+    return available()
+
+
+class _Context:
+    """cffi structs, buffers and kernel addresses of one system, created once."""
+
+    def __init__(self, system):
+        mod = _engine()
+        self.ffi, self.lib = ffi, lib = mod.ffi, mod.lib
+        self.lock = threading.Lock()
+        self.system = system
+        p = system.pattern
+        self.ident = self._identity(system)
+        keep = self._keep = []
+
+        def ptr(a: np.ndarray, ctype: str = "double"):
+            assert a.flags.c_contiguous and a.dtype == _DTYPES[ctype]
+            c = ffi.from_buffer(f"{ctype}[]", a)
+            keep.append((a, c))
+            return c
+
+        self.ptr = ptr
+        self.sets = ffi.new("anc_set[]", len(system.sets))
+        for k, s in enumerate(system.sets):
+            el, sc = s.el, self.sets[k]
+            sc.nel, sc.ndof = s.n, el.ndof
+            sc.nmeas, sc.npar = s.e0.shape[1], s.par.shape[1]
+            pos = p.index[k]
+            if pos.size and int(pos.max()) >= 2**31 - 1:
+                raise ValueError("band storage too large for 32-bit positions")
+            sc.dof = ptr(np.ascontiguousarray(s.dof_map, dtype=np.int64), "int64_t")
+            sc.pos = ptr(np.ascontiguousarray(pos, dtype=np.int32), "int32_t")
+            sc.e0 = ptr(self._f64(s.e0))
+            sc.par = ptr(self._f64(s.par))
+            sc.qe = ptr(np.zeros((max(s.n, 1), el.ndof)))
+            sc.fe = ptr(np.zeros((max(s.n, 1), el.ndof)))
+            sc.Ke = ptr(np.zeros((BLOCK, el.ndof, el.ndof)))
+            sc.We = ptr(np.zeros(max(s.n, 1)))
+            sc.e0b = ptr(np.zeros((BLOCK, max(sc.nmeas, 1))))
+            sc.parb = ptr(np.zeros((BLOCK, max(sc.npar, 1))))
+            # band rows of each element (−1 for fixed coordinates): processing order by first row
+            red = system.reduced[s.dof_map]
+            band = np.where(red >= 0, p.inv[np.maximum(red, 0)], -1)
+            emin = np.where(band >= 0, band, np.iinfo(np.int64).max).min(axis=1) if s.n else np.zeros(0, np.int64)
+            emin = np.where((band >= 0).any(axis=1), emin, -1) if s.n else emin
+            emax = band.max(axis=1) if s.n else np.zeros(0, np.int64)
+            order = np.argsort(emin, kind="stable")
+            sc.order = ffi.NULL if np.array_equal(order, np.arange(s.n)) else ptr(order.astype(np.int32), "int32_t")
+            sc.emin = ptr(np.ascontiguousarray(emin[order], dtype=np.int32) if s.n else np.zeros(1, np.int32), "int32_t")
+            sc.emax = ptr(np.ascontiguousarray(emax[order], dtype=np.int32) if s.n else np.zeros(1, np.int32), "int32_t")
+            eff = el.ffi
+            for kind, field in (("force", "force"), ("jacobian", "jacobian"), ("energy", "energy")):
+                sym = el.manifest["kernels"][kind]["symbol"]
+                setattr(sc, field, int(eff.cast("uintptr_t", eff.addressof(el.lib, sym))))
+        S = self.S = ffi.new("anc_sys *")
+        nf = p.n
+        S.n, S.nf, S.kl, S.ku, S.ldab = system.n, nf, p.kl, p.ku, p.ldab
+        S.nsets, S.block, S.sets = len(system.sets), BLOCK, self.sets
+        self.bandg = np.ascontiguousarray(system.free[p.perm], dtype=np.int64)
+        S.bandg = ptr(self.bandg if nf else np.zeros(1, np.int64), "int64_t")
+        S.Mb = ptr(self._f64(system.M_data))
+        S.F = ptr(self._f64(system.F_ext))
+        S.Qg = ptr(self._f64(system.Q_gravity))
+        self.ab = np.zeros(p.size + 1)
+        S.ab = ptr(self.ab)
+        S.ipiv = ptr(np.zeros(max(nf, 1), np.int32), "int32_t")
+        S.f = ptr(np.zeros(system.n))
+        S.rb, S.yb, S.dinv = (ptr(np.zeros(max(nf, 1))) for _ in range(3))
+        S.Mdia = ptr(np.zeros(max(nf, 1) * (p.kl + p.ku + 1)))
+        S.xpad = ptr(np.zeros(max(nf, 1) + p.kl + p.ku))
+        S.kpos = ptr(np.zeros(max(len(system.sets), 1), np.int32), "int32_t")
+        S.pivot_tol = linsolve.PIVOT_TOL
+        lib.anc_prepare(S)
+        S.fact_valid = 0
+        self.hist_inc = self.hist_res = None
+        self.n_iter = ffi.new("int *")
+
+    @staticmethod
+    def _f64(a: np.ndarray) -> np.ndarray:
+        if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
+            raise TypeError("native engine: system arrays must be C-contiguous float64")
+        return a
+
+    @staticmethod
+    def _identity(system) -> tuple:
+        """The objects the context points into (it is rebuilt when any of them is replaced)."""
+        objs = [system.pattern, system.M_data, system.F_ext, system.Q_gravity, system.free]
+        for s in system.sets:
+            objs += [s.e0, s.par, s.dof_map]
+        return tuple(objs)
+
+    def matches(self, system) -> bool:
+        now = self._identity(system)
+        return len(now) == len(self.ident) and all(a is b for a, b in zip(now, self.ident))
+
+    def history_buffers(self, max_iter: int):
+        if self.hist_inc is None or self.hist_inc.size < max_iter:
+            self.hist_inc, self.hist_res = np.zeros(max(max_iter, 1)), np.zeros(max(max_iter, 1))
+            self.p_inc = self.ffi.from_buffer("double[]", self.hist_inc)
+            self.p_res = self.ffi.from_buffer("double[]", self.hist_res)
+        return self.p_inc, self.p_res
+
+    def singular_error(self, what: str = "tangent") -> SingularModelError:
+        S = self.S
+        bad = [int(S.bad[i]) for i in range(min(int(S.n_bad), 8))]
+        cols = sorted({int(self.bandg[j]) for j in bad})
+        names = ", ".join(self.system.label(c) for c in cols)
+        return SingularModelError(
+            f"the model is under-constrained: the {what} is singular, with zero pivots at {len(cols)}"
+            f"{'+' if S.n_bad > 8 else ''} free coordinate(s) {names}. Fix or connect these coordinates "
+            "(a rigid-body motion or an unloaded mechanism is free)")
+
+
+class _Lease:
+    """The system's cached context (or a private one while another thread holds it)."""
+
+    def __init__(self, system):
+        ctx = system.__dict__.get("_ancfgen_native")
+        if ctx is None or not ctx.matches(system):
+            ctx = _Context(system)
+            system.__dict__["_ancfgen_native"] = ctx
+        if not ctx.lock.acquire(blocking=False):
+            ctx = _Context(system)
+            ctx.lock.acquire()
+        ctx.S.pivot_tol = linsolve.PIVOT_TOL  # follow the Python engine's setting
+        self.ctx = ctx
+
+    def __enter__(self) -> _Context:
+        return self.ctx
+
+    def __exit__(self, *exc) -> None:
+        self.ctx.lock.release()
+
+
+# ---------------------------------------------------------------------------------- statics
+
+def newton_native(system, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_iter: int,
+                  criterion: str, rtol_residual: float, history: list) -> tuple[np.ndarray, bool]:
+    """static.newton in C: Newton iterations at one load factor; returns (q, converged)."""
+    from .static import Iteration
+    q = np.array(q, dtype=np.float64, order="C")  # a copy, as static.newton makes
+    with _Lease(system) as ctx:
+        p_inc, p_res = ctx.history_buffers(max_iter)
+        st = ctx.lib.anc_static_newton(ctx.S, ctx.ffi.from_buffer("double[]", q), float(lam), float(atol),
+                                       float(rtol), int(max_iter), 0 if criterion == "increment" else 1,
+                                       float(rtol_residual), p_inc, p_res, ctx.n_iter)
+        k = int(ctx.n_iter[0])
+        inc, res = ctx.hist_inc[:k].tolist(), ctx.hist_res[:k].tolist()
+        history.extend(Iteration(lam, i + 1, inc[i], res[i]) for i in range(k))
+        if st == SINGULAR:
+            raise ctx.singular_error()
+    return q, st == OK
+
+
+# --------------------------------------------------------------------------------- dynamics
+
+def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: str = "generalized-alpha",
+                     newton: str = "modified", atol: float = 1e-10, rtol: float = 1e-10, max_iter: int = 12,
+                     min_step: float | None = None, outputs: Sequence[int] = (), save_every: int = 1,
+                     v0: np.ndarray | None = None, q0: np.ndarray | None = None, output_file=None,
+                     progress: bool | None = None, refresh: str = "reference", chunk_steps: int | None = None):
+    """dynamic.integrate in C (same arguments and DynamicResult). ``refresh``: the modified-Newton
+    refresh policy, 'reference' (as dynamic.py) or 'contraction' (see native.c). The C loop runs in
+    chunks of ``chunk_steps`` steps (default CHUNK_STEPS with an output file or a progress bar,
+    else CHUNK_STEPS_QUIET), so the CSV and the progress bar are updated as the run goes and an
+    interrupt is honoured between chunks."""
+    from .dynamic import DynamicResult, State, _Progress, generalized_alpha
+    if not (np.isfinite(h) and h > 0 and np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"time step h = {h} and end time t_end = {t_end} must be positive and finite")
+    if scheme == "newmark":
+        am, af, gamma, beta = 0.0, 0.0, 0.5, 0.25
+    elif scheme == "generalized-alpha":
+        am, af, gamma, beta = generalized_alpha(rho_inf)
+    else:
+        raise ValueError(f"scheme {scheme!r}: use 'generalized-alpha' or 'newmark'")
+    if newton not in ("full", "modified"):
+        raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
+    if refresh not in REFRESH:
+        raise ValueError(f"refresh {refresh!r}: use {' or '.join(map(repr, REFRESH))}")
+    if int(save_every) < 1:
+        raise ValueError(f"save_every = {save_every} must be ≥ 1")
+    save_every = int(save_every)
+    min_step = h / 64 if min_step is None else min_step
+    n = system.n
+    q = np.array(system.q0 if q0 is None else q0, dtype=np.float64, order="C")
+    v = np.zeros(n) if v0 is None else np.array(v0, dtype=np.float64, order="C")
+    if q.shape != (n,) or v.shape != (n,):
+        raise ValueError(f"q0 and v0 must have {n} entries (all coordinates)")
+    q[system.fixed_idx] = system.fixed_val
+    v[system.fixed_idx] = 0.0
+    outputs = [int(i) for i in outputs]
+    labels = [system.label(i) for i in outputs]
+    out_idx = np.array(outputs if outputs else [0], dtype=np.int64)
+    if outputs and (out_idx.min() < 0 or out_idx.max() >= n):
+        raise ValueError(f"output coordinate indices must be in [0, {n})")
+    n_out = len(outputs)
+    progress = (t_end / h > 20000) if progress is None else progress
+    bar = _Progress(t_end, progress)
+    if chunk_steps is None:
+        chunk_steps = CHUNK_STEPS if (output_file is not None or progress) else CHUNK_STEPS_QUIET
+    chunk_steps = max(1, int(chunk_steps))
+    n_steps = math.ceil(t_end / h * (1 + 1e-12))
+    rec_cap = int(min(min(chunk_steps, n_steps + 2) // save_every + 3, MAX_RECORDS))
+
+    with _Lease(system) as ctx:
+        ffi, lib = ctx.ffi, ctx.lib
+        a, fq, qk, fk = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
+        rec = {k: np.zeros(rec_cap) for k in ("t", "T", "U", "V")}
+        rec_o = np.zeros((rec_cap, max(n_out, 1)))
+        keep = []
+
+        def P(x, ctype="double"):
+            c = ffi.from_buffer(f"{ctype}[]", x)
+            keep.append(c)
+            return c
+
+        D = ffi.new("anc_dyn *")
+        D.t, D.t_end, D.h, D.hh, D.min_step = 0.0, float(t_end), float(h), float(h), float(min_step)
+        D.am, D.af, D.gamma, D.beta, D.atol, D.rtol = am, af, gamma, beta, float(atol), float(rtol)
+        D.max_iter, D.full, D.save_every, D.policy = int(max_iter), newton == "full", save_every, REFRESH[refresh]
+        D.theta_max = THETA_MAX
+        D.max_steps = chunk_steps
+        D.q, D.v, D.a, D.fq, D.qk, D.fk = P(q), P(v), P(a), P(fq), P(qk), P(fk)
+        D.n_out, D.out_idx = n_out, P(out_idx, "int64_t")
+        D.rec_cap, D.n_rec = rec_cap, 0
+        D.rec_t, D.rec_o, D.rec_T, D.rec_U, D.rec_V = P(rec["t"]), P(rec_o), P(rec["T"]), P(rec["U"]), P(rec["V"])
+        ctx.S.fact_valid = 0
+
+        chunks = {k: [] for k in ("t", "o", "T", "U", "V")}
+        writer = fh = None
+        if output_file is not None:
+            fh = open(output_file, "w", newline="")
+            writer = csv.writer(fh)
+            writer.writerow(["t"] + labels + ["kinetic", "strain", "gravity"])
+
+        def harvest() -> None:
+            k = int(D.n_rec)
+            if k == 0:
+                return
+            o = rec_o[:k, :n_out].copy()
+            for key in ("t", "T", "U", "V"):
+                chunks[key].append(rec[key][:k].copy())
+            chunks["o"].append(o)
+            if writer is not None:
+                tt, TT, UU, VV = (rec[key][:k].tolist() for key in ("t", "T", "U", "V"))
+                ol = o.tolist()
+                writer.writerows([repr(tt[i])] + [repr(x) for x in ol[i]] + [repr(TT[i]), repr(UU[i]), repr(VV[i])]
+                                 for i in range(k))
+                fh.flush()
+            D.n_rec = 0
+
+        wall0 = time.perf_counter()
+        try:
+            st = lib.anc_dyn_init(ctx.S, D, 1)
+            if st == SINGULAR:
+                raise ctx.singular_error("mass matrix")
+            if st == NONFINITE:
+                raise ConvergenceError("the initial acceleration is not finite (check the model's loads and state)",
+                                       state=State(0.0, q.copy(), v.copy(), a.copy()))
+            reductions = 0
+            while True:
+                st = lib.anc_dyn_run(ctx.S, D)
+                harvest()
+                if D.reductions > reductions:
+                    log.info("Newton failed %d time(s) up to t = %.6g; the step was reduced", D.reductions - reductions, D.t)
+                    reductions = int(D.reductions)
+                bar.update(float(D.t))
+                if st != CHUNK:
+                    break
+            if st == SINGULAR:
+                raise ctx.singular_error()
+            if st in (NOCONV, NONFINITE):
+                t, hs = float(D.fail_t), float(D.fail_h)
+                why = " (non-finite values in the Newton iteration)" if st == NONFINITE else ""
+                raise ConvergenceError(
+                    f"time step {int(D.step_no) + 1}, t = {t:.6g} → {t + hs:.6g}, did not converge even at h = {hs:.3g} "
+                    f"(min_step {min_step:.3g}){why}; the last good state at t = {t:.6g} is kept in .state. "
+                    "Try a smaller h, full Newton, or more damping (smaller rho_inf)",
+                    state=State(t, q.copy(), v.copy(), a.copy()))
+        finally:
+            if fh is not None:
+                fh.close()
+        wall = time.perf_counter() - wall0
+        cat = {k: (np.concatenate(c) if c else np.zeros(0)) for k, c in chunks.items() if k != "o"}
+        o = np.concatenate(chunks["o"]) if chunks["o"] else np.zeros((0, n_out))
+        return DynamicResult(cat["t"], o.reshape(len(cat["t"]), n_out), labels, cat["T"], cat["U"], cat["V"],
+                             State(float(D.t), q, v, a), int(D.step_no), int(D.iters), int(D.facts),
+                             int(D.reductions), wall)
