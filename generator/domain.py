@@ -12,6 +12,8 @@ from functools import lru_cache
 
 import sympy as sp
 from sympy.integrals.quadrature import gauss_legendre
+from sympy.polys.domains import QQ
+from sympy.polys.rings import ring
 
 x, y = sp.symbols("x y", real=True)
 
@@ -100,6 +102,45 @@ class Interval(Domain):
         return f"Interval(L={self.L})"
 
 
+class _NotLaurent(Exception):
+    pass
+
+
+@lru_cache(maxsize=None)
+def _laurent_ring(syms: tuple):
+    """Sparse polynomial ring over QQ in x, y, the symbols and their inverses."""
+    inv = tuple(sp.Dummy(f"inv_{s.name}") for s in syms)
+    R, *_ = ring((x, y) + syms + inv, QQ)
+    return R
+
+
+@lru_cache(maxsize=8192)
+def _laurent_poly(expr: sp.Expr, syms: tuple):
+    """expr as a sparse polynomial in x, y, syms and 1/syms (raises _NotLaurent otherwise), built
+    bottom-up so that shared factors (shape-function derivatives) are converted once."""
+    R = _laurent_ring(syms)
+    if expr.is_Add or expr.is_Mul:
+        parts = [_laurent_poly(t, syms) for t in expr.args]
+        out = parts[0]
+        for q in parts[1:]:
+            out = out + q if expr.is_Add else out * q
+        return out
+    if expr.is_Rational:
+        return R(QQ(int(expr.p), int(expr.q)))
+    if expr.is_Symbol:
+        if expr in (x, y):
+            return R.gens[(x, y).index(expr)]
+        if expr in syms:
+            return R.gens[2 + syms.index(expr)]
+    if expr.is_Pow and expr.exp.is_Integer:
+        n = int(expr.exp)
+        if n > 0:
+            return _laurent_poly(expr.base, syms) ** n
+        if expr.base in syms:
+            return R.gens[2 + len(syms) + syms.index(expr.base)] ** (-n)
+    raise _NotLaurent(expr)
+
+
 class Rectangle(Domain):
     """0 ≤ x ≤ a, 0 ≤ y ≤ b, reference ξ = x/a, η = y/b."""
 
@@ -112,7 +153,28 @@ class Rectangle(Domain):
         self.geometry = (self.a, self.b)
 
     def integrate(self, expr):
-        return sp.integrate(sp.expand(expr), (x, 0, self.a), (y, 0, self.b))
+        """Exact ∫∫ expr dx dy. Polynomials in x, y (coefficients Laurent polynomials in the other
+        symbols, as products of shape-function derivatives are) are integrated monomial by monomial
+        with sparse polynomial arithmetic — ∫∫ x^i y^j = a^(i+1) b^(j+1)/((i+1)(j+1)) — which is
+        exact and ~100× faster than ``sp.integrate`` for 16 × 16 plate matrices; anything else falls
+        back to ``sp.integrate``."""
+        expr = sp.sympify(expr)
+        syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b}, key=lambda s: s.name))
+        try:
+            p = _laurent_poly(expr, syms)
+        except _NotLaurent:
+            return sp.integrate(sp.expand(expr), (x, 0, self.a), (y, 0, self.b))
+        n, ia, ib = len(syms), syms.index(self.a), syms.index(self.b)
+        acc: dict[tuple[int, ...], object] = {}  # net exponents of syms → QQ coefficient
+        for monom, coeff in p.terms():
+            i, j = monom[0], monom[1]
+            net = [monom[2 + k] - monom[2 + n + k] for k in range(n)]
+            net[ia] += i + 1
+            net[ib] += j + 1
+            key = tuple(net)
+            acc[key] = acc.get(key, QQ(0)) + coeff / QQ((i + 1) * (j + 1))
+        return sp.Add(*[sp.Rational(int(c.numerator), int(c.denominator)) * sp.Mul(*[s ** e for s, e in zip(syms, key)])
+                        for key, c in sorted(acc.items()) if c])
 
     def to_material(self, reference):
         return {x: self.a * reference[0], y: self.b * reference[1]}

@@ -24,6 +24,14 @@ from .optimize import OptimizedAssign, OptimizedTerm
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 KERNEL_KINDS = ("energy", "force", "jacobian", "measures")
+# Elements with at least this many shape functions get the blocked tangent contraction in
+# force_jacobian: per component pair k ≤ l, K_kl += Bᵀ(wJ H^{kl})B with the innermost loops over the
+# contiguous shape-function index (vectorised by gcc -O2) and the symmetric diagonal pairs on the upper
+# triangle. Measured (batched over 10 000 elements, -O2, SSE2): 48-DOF BFS plate 155 → 38–40 µs per
+# element, 36-DOF ACM plate 60 → 18 µs. Smaller elements (the 4-function beams) keep the scalar loops:
+# no consistent gain there, and their generated files stay byte-identical. Both paths are checked
+# against each other in tests/test_plates_kernels.py.
+BLOCKED_CONTRACTION_MIN_N = 8
 
 
 def _version() -> str:
@@ -179,7 +187,11 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str) -> Re
         provenance.append("Generator parameters: " + ", ".join(f"{k} = {v!r}" for k, v in sorted(proto.parameters.items())))
     provenance.append(f"Defined in: {source}")
 
+    blocked = N >= BLOCKED_CONTRACTION_MIN_N
+    pairs = [(c, k, l, k == l and N % 2 == 0)
+             for c, (k, l) in enumerate((k, l) for k in range(m) for l in range(k, m))]
     ctx = dict(name=cname, cname=cname, description=spec.description, version=_version(),
+               blocked=blocked, pairs=pairs,
                sympy_version=sp.__version__, spec_hash=spec.hash(), provenance=provenance,
                coordinate_lines=coordinate_lines, N=N, m=m, ndof=el.ndof, dim=dom.dim, params=params,
                nmeas=deriv.n_measures, terms=terms_ctx, mass=mass, load=load, shape=shape,

@@ -118,3 +118,126 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
         linear_stiffness={"K_FEM": (EI, [[(1, (2,))]], sp.Matrix([[1]])), "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))},
         notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.",
     )
+
+
+def plate_energy(E: sp.Symbol | None = None, nu: sp.Symbol | None = None, h: sp.Symbol | None = None,
+                 rhoh: sp.Symbol | None = None, bending: str = "exact", membrane_order: int = 4,
+                 bending_order: int = 4) -> EnergyModel:
+    """Kirchhoff ANCF thin plate (m = 3): U = ½∫(ε − ε0)ᵀ D_ε (ε − ε0) dA + ½∫(κ − κ0)ᵀ D_κ (κ − κ0) dA.
+
+    Measures (x, y material coordinates of the stress-free reference):
+
+    - membrane: Green strains ε = [½(r_x·r_x − 1), ½(r_y·r_y − 1), r_x·r_y] (the last is the
+      engineering shear γ_xy = 2ε_xy), D_ε = Eh/(1 − ν²) C;
+    - bending, ``bending="exact"``: κ = [n·r_xx, n·r_yy, 2 n·r_xy] with the unit normal
+      n = (r_x × r_y)/|r_x × r_y|, D_κ = Eh³/(12(1 − ν²)) C;
+    - bending, ``bending="linear"`` (the paper's K_ANC,lin, Dmitrochenko & Pogorelov 2003): the
+      curvature vectors are replaced by their components, κ_k ≈ [r_xx,k, r_yy,k, 2 r_xy,k] for
+      k = x, y, z, i.e. nine measures e = [r_xx,x, r_yy,x, 2r_xy,x, r_xx,y, …] with
+      D = I_3 ⊗ D_κ, so W_b = ½ Σ_k (κ_k − κ_k0)ᵀ D_κ (κ_k − κ_k0) is quadratic in q and its
+      Jacobian is the constant K_FEM,bend ⊗ I_3 (when the bending quadrature integrates K_FEM
+      exactly). Not invariant under finite rotations of a curved element. At the flat state its
+      out-of-plane block equals the exact model's, but the in-plane components carry the extra
+      stiffness K_FEM,bend each (the linearised model penalises in-plane "bending" r_ij,x, r_ij,y).
+
+    C = [[1, ν, 0], [ν, 1, 0], [0, 0, (1 − ν)/2]]. Both terms are measured relative to the
+    stress-free reference (e − e0), so curved references are stress-free.
+
+    Parameters: the material enters through ``E, nu, h`` (Young's modulus, Poisson's ratio,
+    thickness) — the kernel parameter order is therefore (geometry, E, nu, h, rhoh) — and the
+    density parameter is ``rhoh`` = ρh, the mass per unit area (M_FEM = ρh ∫ s sᵀ dA, gravity
+    Q = ρh ∫ s dA ⊗ g). Pass other symbols to rename them.
+
+    Quadrature defaults (points per direction, tensor Gauss–Legendre, exact to degree 2n − 1):
+
+    - ``bending_order = 4``: at the flat reference the bending integrand is the conventional one,
+      w_,ij D_κ w_,kl. For the bicubic BFS element w_xx = H''(ξ)H(η) is of degree 1 in ξ but 3
+      in η, so w_xx² has degree 6 in η (w_xx w_yy and w_xy² are of degree 4 in each direction):
+      4 points are needed to integrate K_FEM,bend exactly (3 points are exact only to degree 5).
+      For the 12-term ACM space w_,ij has degree ≤ 2 per direction (integrand ≤ 4), so 3 points
+      are exact there — its library definition passes ``bending_order=3``. The exact (nonlinear)
+      integrand is rational (through |r_x × r_y|) and no rule integrates it exactly.
+    - ``membrane_order = 4``: the linearised membrane stiffness (u_x, v_y, u_y + v_x)ᵀ C (…) of a
+      bicubic (BFS) or 12-term (ACM) field has degree ≤ 6 per direction, so 4 points integrate
+      K_membrane exactly and the linearisation identity holds to round-off. The full Green-strain
+      integrand ε² is of degree up to 8 × 12 (BFS) and would need 7 × 7 points — the usual
+      (slightly) reduced integration of the nonlinear membrane term, which also softens membrane
+      locking; raise it per element with ``ElementSpec(quadrature={"membrane": n})``.
+
+    ``linear_stiffness`` gives the conventional plate matrices (exact integrals, derive.py):
+    ``K_FEM`` = D_κ-weighted bending stiffness ∫ [w_xx, w_yy, 2w_xy] C […]ᵀ · Eh³/(12(1 − ν²)); and
+    the membrane stiffness of the two in-plane fields u, v with the same shape functions, in the
+    single-field (factor, rows, C) form: ``K_uu`` (rows u_x, u_y), ``K_vv`` (rows v_y, v_x) and the
+    cross block ``K_uv`` (rows ∂x, ∂y with the non-symmetric C_uv = [[0, ν], [(1 − ν)/2, 0]]),
+    K_vu = K_uvᵀ. K_membrane = [[K_uu, K_uv], [K_uvᵀ, K_vv]] (u-block first).
+    """
+    if bending not in ("exact", "linear"):
+        raise ValueError(f"plate energy: bending must be 'exact' or 'linear', got {bending!r}")
+    E = E or sp.Symbol("E", positive=True)
+    nu = nu or sp.Symbol("nu", real=True)
+    h = h or sp.Symbol("h", positive=True)
+    rhoh = rhoh or sp.Symbol("rhoh", positive=True)
+    m = 3
+    C = sp.Matrix([[1, nu, 0], [nu, 1, 0], [0, 0, (1 - nu) / 2]])
+    Deps = E * h / (1 - nu**2)
+    Dkap = E * h**3 / (12 * (1 - nu**2))
+    dx, dy, dxx, dyy, dxy = (1, 0), (0, 1), (2, 0), (0, 2), (1, 1)
+    rx, ry = local_symbols(dx, m), local_symbols(dy, m)
+    rxx, ryy, rxy = local_symbols(dxx, m), local_symbols(dyy, m), local_symbols(dxy, m)
+
+    eps = [(_dot(rx, rx) - 1) / 2, (_dot(ry, ry) - 1) / 2, _dot(rx, ry)]
+    membrane = EnergyTerm(
+        "membrane", [dx, dy], eps, ["ε_xx", "ε_yy", "γ_xy"], Deps * C, "quadratic", membrane_order,
+        {"measure": r"\boldsymbol\varepsilon = \left[\tfrac12(\mathbf r_x\cdot\mathbf r_x - 1),\ "
+                    r"\tfrac12(\mathbf r_y\cdot\mathbf r_y - 1),\ \mathbf r_x\cdot\mathbf r_y\right]",
+         "W": r"W_\varepsilon = \tfrac12 (\boldsymbol\varepsilon-\boldsymbol\varepsilon_0)^T \frac{Eh}{1-\nu^2}"
+              r"\mathbf C\,(\boldsymbol\varepsilon-\boldsymbol\varepsilon_0)"})
+
+    if bending == "exact":
+        # κ_ij = n·r_ij = (c·r_ij)/|c|, c = r_x × r_y, differentiated directly w.r.t. the 15 local
+        # quantities. Measured (bending g + upper H): 1.6 s sympy diff + CSE, 1368 ops after CSE.
+        # Named intermediates c, 1/|c| with generic forward-mode chain rule: 0.55 s but 1568 ops; with
+        # the hand rule ∂(1/|c|)/∂c = −c/|c|³ written through 1/|c|: 830 ops (the pipeline has no hook for
+        # supplied partials; the saving is ≈ 4 % of the force + Jacobian time, which the contraction dominates).
+        c = rx.cross(ry)
+        nc = sp.sqrt(_dot(c, c))
+        kappa = [_dot(c, rxx) / nc, _dot(c, ryy) / nc, 2 * _dot(c, rxy) / nc]
+        bend = EnergyTerm(
+            "bending", [dx, dy, dxx, dyy, dxy], kappa, ["κ_xx", "κ_yy", "2κ_xy"], Dkap * C, "quadratic",
+            bending_order,
+            {"measure": r"\boldsymbol\kappa = \left[\mathbf n\cdot\mathbf r_{xx},\ \mathbf n\cdot\mathbf r_{yy},\ "
+                        r"2\,\mathbf n\cdot\mathbf r_{xy}\right],\quad "
+                        r"\mathbf n = \frac{\mathbf r_x\times\mathbf r_y}{|\mathbf r_x\times\mathbf r_y|}",
+             "W": r"W_\kappa = \tfrac12 (\boldsymbol\kappa-\boldsymbol\kappa_0)^T \frac{Eh^3}{12(1-\nu^2)}"
+                  r"\mathbf C\,(\boldsymbol\kappa-\boldsymbol\kappa_0)"})
+        desc_b = "curvature κ = [n·r_xx, n·r_yy, 2n·r_xy], n = r_x×r_y/|r_x×r_y|"
+    else:
+        kap = []
+        names = []
+        for k in range(m):
+            kap += [rxx[k], ryy[k], 2 * rxy[k]]
+            names += [f"r_xx.{COMPONENTS[k]}", f"r_yy.{COMPONENTS[k]}", f"2r_xy.{COMPONENTS[k]}"]
+        bend = EnergyTerm(
+            "bending", [dxx, dyy, dxy], kap, names, sp.kronecker_product(sp.eye(m), Dkap * C), "quadratic",
+            bending_order,
+            {"measure": r"\boldsymbol\kappa_k = \left[r_{xx,k},\ r_{yy,k},\ 2r_{xy,k}\right],\ k = x, y, z",
+             "W": r"W_\kappa = \tfrac12 \sum_k (\boldsymbol\kappa_k-\boldsymbol\kappa_{k0})^T \frac{Eh^3}{12(1-\nu^2)}"
+                  r"\mathbf C\,(\boldsymbol\kappa_k-\boldsymbol\kappa_{k0})"})
+        desc_b = "linearised bending κ_k = [r_xx,k, r_yy,k, 2r_xy,k] (constant K_FEM,bend ⊗ I)"
+
+    ex, ey = [(1, dx)], [(1, dy)]
+    linear = {
+        "K_FEM": (Dkap, [[(1, dxx)], [(1, dyy)], [(2, dxy)]], C),
+        "K_uu": (Deps, [ex, [], ey], C),
+        "K_vv": (Deps, [[], ey, ex], C),
+        "K_uv": (Deps, [ex, ey], sp.Matrix([[0, nu], [(1 - nu) / 2, 0]])),
+    }
+    return EnergyModel(
+        name=f"plate_kirchhoff_{bending}",
+        description=f"Kirchhoff thin plate: Green membrane strains ε = [½(r_x·r_x − 1), ½(r_y·r_y − 1), r_x·r_y], {desc_b}; "
+                    "D_ε = Eh/(1−ν²)·C, D_κ = Eh³/(12(1−ν²))·C",
+        m=m, terms=[membrane, bend], material=[E, nu, h], density=rhoh, linear_stiffness=linear,
+        notes="Strains and curvatures relative to the stress-free reference (ε − ε0, κ − κ0). Parameters E, nu, h; "
+              "rhoh = ρh is the mass per unit area. K_FEM is the conventional bending stiffness; K_uu, K_uv, K_vv "
+              "are the blocks of the conventional membrane stiffness of the in-plane fields (u, v).",
+    )

@@ -16,7 +16,7 @@ from pathlib import Path
 from .prototype import PrototypeError
 from .transform import ElementSpec
 
-BUILTIN_MODULES = ["hermite_beam"]
+BUILTIN_MODULES = ["hermite_beam", "bfs_plate", "acm_plate"]
 
 
 class DefinitionError(PrototypeError):
@@ -28,7 +28,8 @@ def _collect(module, origin: str) -> list[ElementSpec]:
     if specs is None:
         raise DefinitionError(f"{origin}: defines no ELEMENTS list (see docs/custom_prototype.md)")
     if not isinstance(specs, (list, tuple)) or not all(isinstance(s, ElementSpec) for s in specs):
-        raise DefinitionError(f"{origin}: ELEMENTS must be a list of ancfgen.generator.ElementSpec")
+        raise DefinitionError(f"{origin}: ELEMENTS must be a list of ElementSpec "
+                              "(from ancfgen.generator.transform import ElementSpec)")
     names = [s.name for s in specs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -58,17 +59,31 @@ def load_file(path: str | os.PathLike) -> list[ElementSpec]:
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
+    except SyntaxError as exc:  # raised by the compiler, so the file's frame is not in the traceback
+        if exc.filename and Path(exc.filename).resolve() != path.resolve():
+            raise DefinitionError(f"{path}: raised {type(exc).__name__} at line {_user_line(exc, path)}: "
+                                  f"{exc}") from exc
+        raise DefinitionError(f"{path}: line {exc.lineno}: {type(exc).__name__}: {exc.msg}") from exc
     except PrototypeError as exc:
-        raise DefinitionError(f"{path}: {exc}") from exc
+        raise DefinitionError(f"{path}: line {_user_line(exc, path)}: {exc}") from exc
     except Exception as exc:  # the user's code failed: say where
-        tb = traceback.extract_tb(exc.__traceback__)
-        frames = [f for f in tb if Path(f.filename).resolve() == path.resolve()]
-        where = f"line {frames[-1].lineno}" if frames else "import"
-        raise DefinitionError(f"{path}: raised {type(exc).__name__} at {where}: {exc}") from exc
+        raise DefinitionError(f"{path}: raised {type(exc).__name__} at line {_user_line(exc, path)}: {exc}") from exc
     finally:
         sys.modules.pop(modname, None)
     specs = _collect(module, str(path))
     clash = sorted(set(s.name for s in specs) & set(builtin_specs()))
     if clash:
         raise DefinitionError(f"{path}: element names {clash} clash with built-in elements; choose other names")
+    for s in specs:  # every check that needs no derivation, before anything is generated
+        try:
+            s.validate()
+        except PrototypeError as exc:
+            raise DefinitionError(f"{path}: {exc}") from exc
     return specs
+
+
+def _user_line(exc: BaseException, path: Path) -> str:
+    """The line of the user's file where ``exc`` was raised (the innermost frame in that file)."""
+    tb = traceback.extract_tb(exc.__traceback__)
+    frames = [f for f in tb if f.filename and Path(f.filename).resolve() == path.resolve()]
+    return str(frames[-1].lineno) if frames else "?"
