@@ -18,7 +18,37 @@ import sympy as sp
 
 from .domain import Domain
 
-IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+# An ASCII C identifier. \A…\Z, not ^…$: "$" would also accept a trailing newline ("beam\n").
+IDENTIFIER = re.compile(r"\A[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def check_comment_text(what: str, text: str) -> None:
+    """Free text that the generator copies into C comments (descriptions, references, measure
+    names): refuse what could end the comment (``*/``) or break its lines (control characters)."""
+    if not isinstance(text, str):
+        raise PrototypeError(f"{what} must be a string, got {type(text).__name__}")
+    if "*/" in text or "/*" in text:
+        raise PrototypeError(f"{what} {text!r} contains '*/' or '/*', which would end or nest the C comment "
+                             "it is copied into")
+    bad = sorted({repr(ch) for ch in text if (ord(ch) < 32 and ch not in "\t") or ord(ch) == 127})
+    if bad:
+        raise PrototypeError(f"{what} {text!r} contains control characters {', '.join(bad)}")
+
+
+def _at(j: int) -> str:
+    """Which entry of ``dofs`` a message means (these messages count from 0, like Python)."""
+    return f" (dofs[{j}], counting from 0)"
+
+
+def _same_name_hint(unknown: set, allowed: set) -> str:
+    """' (x here is not the domain's x: ...)' when an unknown symbol shares its name with an allowed one."""
+    by_name = {str(s): s for s in allowed}
+    twins = sorted(str(s) for s in unknown if str(s) in by_name)
+    if not twins:
+        return ""
+    return (f" ({', '.join(twins)} here {'is' if len(twins) == 1 else 'are'} a different sympy symbol with the same "
+            "name, created with other assumptions: use the domain's symbols, e.g. `from ancfgen.generator.domain "
+            "import x, y` and `domain.L`, instead of new sp.Symbol(...))")
 
 # DOF kind → (derivative multi-index or None for r_n, ANCF vector name, description).
 # Every FEM DOF must have a vector counterpart on the position field r (the transform's rule).
@@ -76,6 +106,9 @@ class Prototype:
     description: str = ""
     reference: str = ""
     parameters: dict[str, float] = field(default_factory=dict)  # generator parameters (e.g. Φ)
+    # Declared complete polynomial degree of span(s) (cubic Hermite: 3); ``ancfgen check`` verifies
+    # it. Metadata only: not part of the canonical text, so it does not change generated files.
+    completeness: int | None = None
 
     @property
     def n(self) -> int:
@@ -86,8 +119,73 @@ class Prototype:
 
     def validate(self) -> "Prototype":
         """Check names, counts, symbols and the Kronecker property φ_j(s_i) = δ_ij."""
-        if not IDENTIFIER.match(self.name):
+        if not isinstance(self.name, str) or not IDENTIFIER.match(self.name):
             raise PrototypeError(f"prototype name {self.name!r} is not an identifier ([A-Za-z_][A-Za-z0-9_]*)")
+        if not isinstance(self.domain, Domain):
+            raise PrototypeError(f"prototype {self.name}: domain must be an ancfgen.generator.domain.Domain "
+                                 f"(Interval or Rectangle), got {type(self.domain).__name__}")
+        if self.domain.dim not in (1, 2) or len(self.domain.coordinates) != self.domain.dim:
+            raise PrototypeError(f"prototype {self.name}: domain {type(self.domain).__name__} has dimension "
+                                 f"{self.domain.dim} with coordinates {self.domain.coordinates}; 1 or 2 are supported")
+        for cls_method in ("integrate", "quadrature", "to_material", "canonical", "describe_quadrature"):
+            if getattr(type(self.domain), cls_method) is getattr(Domain, cls_method):
+                raise PrototypeError(f"prototype {self.name}: domain {type(self.domain).__name__} does not implement "
+                                     f"{cls_method}(): the generator needs exact integrals and a quadrature rule on it")
+        for i, g in enumerate(self.domain.geometry):
+            if not isinstance(g, sp.Symbol) or not IDENTIFIER.match(g.name):
+                raise PrototypeError(f"prototype {self.name}: geometry parameter {g!r} of the domain is not a sympy "
+                                     "Symbol with an ASCII identifier name (it becomes a kernel parameter)")
+        for what, text in (("description", self.description), ("reference", self.reference)):
+            check_comment_text(f"prototype {self.name}: {what}", text)
+        if not isinstance(self.parameters, dict):
+            raise PrototypeError(f"prototype {self.name}: parameters must be a dict name → number")
+        for k, v in self.parameters.items():
+            if not isinstance(k, str) or not IDENTIFIER.match(k):
+                raise PrototypeError(f"prototype {self.name}: generator parameter name {k!r} is not an identifier")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or v != v or v in (float("inf"), float("-inf")):
+                raise PrototypeError(f"prototype {self.name}: generator parameter {k} = {v!r} must be a finite number "
+                                     "(its value is fixed at generation)")
+            if any(k == str(c) for c in tuple(self.domain.coordinates) + tuple(self.domain.geometry)):
+                raise PrototypeError(f"prototype {self.name}: generator parameter {k} has the name of a coordinate or "
+                                     "geometry parameter of the domain")
+        if self.completeness is not None and (isinstance(self.completeness, bool)
+                                              or not isinstance(self.completeness, int) or self.completeness < 0):
+            raise PrototypeError(f"prototype {self.name}: completeness = {self.completeness!r} must be a "
+                                 "non-negative integer (the complete polynomial degree span(s) reproduces)")
+        if not isinstance(self.nodes, (list, tuple)) or not self.nodes:
+            raise PrototypeError(f"prototype {self.name}: nodes must be a non-empty list of "
+                                 "{coordinate: expression} dicts")
+        coords = set(self.domain.coordinates)
+        geometry = set(self.domain.geometry)
+        for i, node in enumerate(self.nodes):
+            if not isinstance(node, dict):
+                raise PrototypeError(f"prototype {self.name}: nodes[{i}] must be a dict {{coordinate: expression}}, "
+                                     f"got {type(node).__name__}")
+            keys = set(node)
+            if keys != coords:
+                missing = sorted(map(str, coords - keys))
+                extra = sorted(map(str, keys - coords))
+                raise PrototypeError(
+                    f"prototype {self.name}: nodes[{i}] gives coordinates {sorted(map(str, keys))}, but the domain's "
+                    f"coordinates are {[str(c) for c in self.domain.coordinates]}"
+                    + (f" (missing {missing})" if missing else "") + (f" (not coordinates: {extra})" if extra else "")
+                    + _same_name_hint(keys - coords, coords))
+            for c, v in node.items():
+                try:
+                    v = sp.sympify(v)
+                except (sp.SympifyError, TypeError) as exc:
+                    raise PrototypeError(f"prototype {self.name}: nodes[{i}] coordinate {c} = {v!r} is not an "
+                                         f"expression: {exc}") from exc
+                unknown = v.free_symbols - geometry
+                if unknown:
+                    raise PrototypeError(
+                        f"prototype {self.name}: nodes[{i}] coordinate {c} = {v} uses undefined symbols "
+                        f"{sorted(map(str, unknown))}; node coordinates may use only the geometry parameters "
+                        f"{[str(g) for g in self.domain.geometry]}" + _same_name_hint(unknown, geometry))
+        if not isinstance(self.dofs, (list, tuple)) or not all(isinstance(d, Dof) for d in self.dofs):
+            raise PrototypeError(f"prototype {self.name}: dofs must be a list of Dof(node, kind)")
+        if not isinstance(self.shape_functions, (list, tuple)) or not self.shape_functions:
+            raise PrototypeError(f"prototype {self.name}: shape_functions must be a non-empty list of sympy expressions")
         if len(self.dofs) != len(self.shape_functions):
             raise PrototypeError(
                 f"prototype {self.name}: {len(self.shape_functions)} shape functions but {len(self.dofs)} DOFs; "
@@ -96,27 +194,42 @@ class Prototype:
             if d.kind not in DOF_KINDS:
                 raise PrototypeError(
                     f"prototype {self.name}: DOF {j} has kind {d.kind!r}, which has no vector counterpart on r; "
-                    f"use one of {sorted(DOF_KINDS)} (convert rotations to slopes first)")
-            if not 0 <= d.node < len(self.nodes):
-                raise PrototypeError(f"prototype {self.name}: DOF {j} refers to node {d.node}, but there are {len(self.nodes)} nodes")
+                    f"use one of {sorted(DOF_KINDS)} (convert rotations to slopes first){_at(j)}")
+            if isinstance(d.node, bool) or not isinstance(d.node, int) or not 0 <= d.node < len(self.nodes):
+                raise PrototypeError(f"prototype {self.name}: DOF {j} refers to node {d.node}, but there are {len(self.nodes)} nodes{_at(j)}")
             if d.kind == "w_n" and d.normal is None:
-                raise PrototypeError(f"prototype {self.name}: DOF {j} is a normal slope but gives no normal")
+                raise PrototypeError(f"prototype {self.name}: DOF {j} is a normal slope but gives no normal{_at(j)}")
+            if d.kind == "w_n" and self.domain.dim == 1:
+                raise PrototypeError(f"prototype {self.name}: DOF {j} (w_n) is a normal slope, but the domain is 1D{_at(j)}")
+            if d.normal is not None:
+                if d.kind != "w_n" or len(d.normal) != 2:
+                    raise PrototypeError(f"prototype {self.name}: DOF {j} gives a normal, which only a w_n DOF takes "
+                                         f"(as a pair (n_x, n_y)){_at(j)}")
+                unknown = set().union(*(sp.sympify(c).free_symbols for c in d.normal)) - geometry
+                if unknown:
+                    raise PrototypeError(f"prototype {self.name}: DOF {j} normal uses undefined symbols "
+                                         f"{sorted(map(str, unknown))}; it may use only the geometry parameters{_at(j)}")
             order = DOF_KINDS[d.kind][0]
             if order is not None and self.domain.dim == 1 and order[1] != 0:
-                raise PrototypeError(f"prototype {self.name}: DOF {j} ({d.kind}) needs a y direction, but the domain is 1D")
+                raise PrototypeError(f"prototype {self.name}: DOF {j} ({d.kind}) needs a y direction, but the domain is 1D{_at(j)}")
         for i, n in enumerate(range(len(self.nodes))):
             if not self.dofs_of_node(i):
-                raise PrototypeError(f"prototype {self.name}: node {i} carries no DOF")
+                raise PrototypeError(f"prototype {self.name}: node {i} (nodes[{i}], counting from 0) carries no DOF")
         allowed = set(self.domain.coordinates) | set(self.domain.geometry) | set(self.domain.extra_symbols)
         allowed |= {sp.Symbol(k) for k in self.parameters}
         for i, s in enumerate(self.shape_functions):
-            s = sp.sympify(s)
+            try:
+                s = sp.sympify(s)
+            except (sp.SympifyError, TypeError) as exc:
+                raise PrototypeError(f"prototype {self.name}: shape function s{i + 1} = {s!r} is not a sympy "
+                                     f"expression: {exc}") from exc
             unknown = s.free_symbols - allowed
             if unknown:
                 raise PrototypeError(
                     f"prototype {self.name}: shape function s{i + 1} uses undefined symbols "
                     f"{sorted(map(str, unknown))}; allowed are coordinates {list(map(str, self.domain.coordinates))}, "
-                    f"geometry {list(map(str, self.domain.geometry))} and parameters {sorted(self.parameters)}")
+                    f"geometry {list(map(str, self.domain.geometry))} and parameters {sorted(self.parameters)}"
+                    + _same_name_hint(unknown, allowed))
             if not self.domain.is_admissible(s):
                 raise PrototypeError(
                     f"prototype {self.name}: shape function s{i + 1} = {s} is not {self.domain.admissible_description}")
@@ -128,7 +241,8 @@ class Prototype:
                     raise PrototypeError(
                         f"prototype {self.name}: shape functions do not interpolate their DOFs: "
                         f"DOF {j + 1} ({d.kind} at node {d.node + 1}) applied to s{i + 1} gives "
-                        f"{sp.simplify(val + (1 if i == j else 0))}, expected {1 if i == j else 0}")
+                        f"{sp.simplify(val + (1 if i == j else 0))}, expected {1 if i == j else 0} "
+                        f"(dofs[{j}] applied to shape_functions[{i}])")
         return self
 
     def canonical(self) -> str:
