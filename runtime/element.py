@@ -11,6 +11,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -22,6 +23,7 @@ from .errors import ElementNotFoundError, KernelArgumentError
 
 log = logging.getLogger("ancfgen")
 
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 ENV_PATH = "ANCFGEN_ELEMENT_PATH"  # extra folders (os.pathsep-separated) searched for elements by name
 
 
@@ -82,6 +84,9 @@ class Element:
         except (OSError, ValueError) as exc:
             raise ElementNotFoundError(f"cannot read {self.directory / 'manifest.json'}: {exc}; regenerate the element") from exc
         man = self.manifest
+        if not isinstance(man.get("name"), str) or not _IDENTIFIER.fullmatch(man["name"]):
+            raise ElementNotFoundError(f"{self.directory / 'manifest.json'}: element name {man.get('name')!r} "
+                                       "is not a C identifier; the manifest is corrupt — regenerate the element")
         self.name: str = man["name"]
         self.ndof: int = man["ndof"]
         self.m: int = man["m"]

@@ -28,6 +28,21 @@ class BeamMesh:
         return self.nodes[-1]
 
 
+def _extra_vectors(model: Model, element, curvature_vector) -> dict:
+    """Reference values of node vectors beyond r and r_x that the element needs (C² beams carry
+    r_xx, which is the curvature vector κ n of the reference centre line)."""
+    from .element import Element, load_element
+    el = element if isinstance(element, Element) else load_element(element)
+    out = {}
+    for v in sorted({v for nd in el.node_dofs for v in nd} - {"r", "r_x"}):
+        if v == "r_xx":
+            out[v] = curvature_vector
+        else:
+            raise ModelError(f"the beam mesh helpers cannot set the node vector {v!r} of {el.name}; "
+                             "build the nodes with Model.add_node and the elements with Model.add_elements")
+    return out
+
+
 def _check_n(n: int) -> None:
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise ModelError(f"number of elements n = {n!r} must be a positive integer")
@@ -41,7 +56,9 @@ def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Se
     if not np.isfinite(length) or length <= 0:
         raise ModelError(f"beam from {list(a)} to {list(b)} has zero or non-finite length")
     t = (b - a) / length
-    nodes = [model.add_node(r=a + (b - a) * k / n, r_x=t) for k in range(n + 1)]
+    extra = _extra_vectors(model, element, lambda r: np.zeros(model.m))
+    nodes = [model.add_node(r=a + (b - a) * k / n, r_x=t, **{v: f(None) for v, f in extra.items()})
+             for k in range(n + 1)]
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
     return BeamMesh(nodes, model.add_elements(element, conn, L=length / n, **section))
 
@@ -68,12 +85,13 @@ def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius:
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(k, e1)
     sgn = 1.0 if angle1 > angle0 else -1.0
+    extra = _extra_vectors(model, element, lambda r: -(r - c) / radius**2)  # r'' of a unit-speed circle
     nodes = []
     for j in range(n + 1):
         phi = angle0 + (angle1 - angle0) * j / n
         r = c + radius * (np.cos(phi) * e1 + np.sin(phi) * e2)
         t = sgn * (-np.sin(phi) * e1 + np.cos(phi) * e2)
-        nodes.append(model.add_node(r=r, r_x=t))
+        nodes.append(model.add_node(r=r, r_x=t, **{v: f(r) for v, f in extra.items()}))
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
     L = radius * abs(angle1 - angle0) / n
     return BeamMesh(nodes, model.add_elements(element, conn, L=L, **section))

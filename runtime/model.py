@@ -195,10 +195,12 @@ class Model:
             self.fixed[key] = v
 
     def clamp(self, node: int) -> None:
-        """Fix the position and every slope of ``node``."""
+        """Fix the position and the first-order slopes (r, r_x, r_y) of ``node``; higher derivatives
+        (r_xx of a C² beam) stay free. A clamped plate edge also fixes r_xy (runtime.plate)."""
         self._check_node(node)
         for vec in self.node_vectors[node]:
-            self.fix(node, vec)
+            if vec in ("r", "r_x", "r_y", "r_n", "d"):
+                self.fix(node, vec)
 
     def pin(self, node: int) -> None:
         """Fix the position of ``node`` (slopes free): a pin to the ground."""

@@ -109,7 +109,8 @@ def add_plate_rectangle(model: Model, element, nx: int, ny: int, width: float, h
 def clamp_edge(model: Model, mesh: PlateMesh, edge: str) -> None:
     """Clamped edge: r and every slope vector of its nodes keep their reference values."""
     for node in mesh.edge(edge):
-        model.clamp(node)
+        for vec in model.node_vectors[node]:
+            model.fix(node, vec)
 
 
 def support_edge(model: Model, mesh: PlateMesh, edge: str, components: Sequence[int] = (0, 1, 2)) -> None:

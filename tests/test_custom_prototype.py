@@ -117,6 +117,25 @@ def test_tutorial_runs_as_written(tmp_path, monkeypatch):
     assert np.allclose(cable[0::2], cable[1::2], rtol=1e-9)  # pairs: bending in y and in z
     assert np.allclose(cable[0::2], quintic, rtol=1e-9)
 
+    # the mesh helpers set r_xx too (the reference curvature vector): a quarter ring of quintic
+    # elements is stress-free and matches Castigliano, δ_x = (P R³/EI)(3π/4 − 2)
+    from ancfgen.runtime.element import load_element
+    from ancfgen.runtime.mesh import add_beam_arc
+    from ancfgen.runtime.model import Model
+    from ancfgen.runtime.static import solve_static
+    el = load_element(tmp_path / "my_elements" / "quintic_beam")
+    EIr, Pr = 2.0, 1e-6
+    model = Model(2)
+    arc = add_beam_arc(model, el, 8, (0.0, 0.0), 1.0, 0.0, np.pi / 2, EA=1e6 * EIr, EI=EIr, rhoA=1.0)
+    model.fix(arc.first, "r")
+    model.fix(arc.first, "r_x")
+    s0 = model.build()
+    assert np.max(np.abs(s0.internal_force(s0.q0))) < 1e-9 * EIr
+    model.add_nodal_force(arc.last, (-Pr, 0.0))
+    s1 = model.build()
+    res = solve_static(s1)
+    assert -res.q[s1.index(arc.last, "r", 0)] == pytest.approx(Pr * (3 * np.pi / 4 - 2) / EIr, rel=1e-5)
+
 
 # --------------------------------------------------------------------------- bad input
 BASE = '''\

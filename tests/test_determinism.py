@@ -9,10 +9,15 @@ from pathlib import Path
 
 import pytest
 
+import json
+
+import sympy
+
 from ancfgen.generator import emit
+from ancfgen.generator.registry import builtin_specs
 
 ROOT = Path(__file__).resolve().parent.parent
-BEAMS = ["planar_beam", "spatial_cable"]
+BEAMS = sorted(builtin_specs())  # every built-in element
 SEEDS = ["0", "12345"]
 
 
@@ -30,7 +35,7 @@ def snapshot(folder: Path) -> dict[str, bytes]:
 
 @pytest.fixture(scope="module")
 def generated_twice(tmp_path_factory):
-    """Generate both beams in two concurrent subprocesses with different hash seeds."""
+    """Generate every built-in element in two concurrent subprocesses with different hash seeds."""
     outs, procs = [], []
     for seed in SEEDS:
         out = tmp_path_factory.mktemp(f"seed{seed}")
@@ -53,6 +58,10 @@ def test_hash_seed_does_not_change_output(generated_twice):
 
 @pytest.mark.parametrize("name", BEAMS)
 def test_committed_generated_is_in_sync(generated_twice, name):
+    made_with = json.loads((ROOT / "generated" / name / "manifest.json").read_text())["sympy_version"]
+    if made_with != sympy.__version__:
+        pytest.skip(f"generated/{name} was made with sympy {made_with}, this is {sympy.__version__}: "
+                    "byte equality holds per sympy version (CI pins it in .ci/constraints.txt)")
     fresh = snapshot(generated_twice[0] / name)
     committed = snapshot(ROOT / "generated" / name)
     assert sorted(committed) == sorted(fresh), f"generated/{name} has other files than a fresh generation"
