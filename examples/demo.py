@@ -20,7 +20,7 @@ import numpy as np
 
 from ancfgen.examples._report import Row, print_table
 
-EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencies", "spatial_cable"]
+EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencies", "spatial_cable", "plate"]
 
 
 def _say(msg: str) -> None:

@@ -105,3 +105,26 @@ def _save(fig, path) -> Path:
     import matplotlib.pyplot as plt
     plt.close(fig)
     return path
+
+
+def plate_surface(system, q: np.ndarray, path: str | Path, title: str = "", set_index: int = 0,
+                  points: int = 5, scale: float = 1.0) -> Path:
+    """The deformed mid-surface of a plate set in 3D (displacements × ``scale``), coloured by w."""
+    from .post import sample_positions
+    plt = _plt()
+    r = sample_positions(system, q, points, set_index)
+    r0 = sample_positions(system, system.q0, points, set_index)
+    r = r0 + scale * (r - r0)
+    fig = plt.figure(figsize=(6.4, 4.8))
+    ax = fig.add_subplot(projection="3d")
+    w = r[..., 2]
+    norm = plt.Normalize(float(w.min()), float(w.max()) if w.max() > w.min() else float(w.min()) + 1.0)
+    for e in range(r.shape[0]):
+        g = r[e].reshape(points, points, 3)
+        ax.plot_surface(g[..., 0], g[..., 1], g[..., 2], facecolors=plt.cm.viridis(norm(g[..., 2])),
+                        linewidth=0, antialiased=False, shade=False)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title(title + (f" (displacements × {scale:g})" if scale != 1.0 else ""))
+    return _save(fig, path)
