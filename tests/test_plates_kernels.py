@@ -409,28 +409,24 @@ ELEMENTS = [ElementSpec("quartic_planar", PROTO, beam_energy(2)), ElementSpec("q
 '''
 
 
-def test_blocked_contraction_equals_scalar_contraction(tmp_path, monkeypatch):
-    """The plates' blocked tangent contraction (emit.BLOCKED_CONTRACTION_MIN_N) against the scalar
-    loops, on an odd number of shape functions (N = 5) and m = 2, 3."""
-    from ancfgen.generator import emit
+def test_blocked_contraction_with_odd_N_matches_the_pre_cse_reference(tmp_path):
+    """The tangent contraction (per component pair, 2×2-block symmetry for even N) on an odd number
+    of shape functions (N = 5) and m = 2, 3, against the numpy evaluation of the pre-CSE formulas."""
+    from ancfgen.generator.derive import derive
     from ancfgen.generator.pipeline import generate, write
+    from ancfgen.generator.reference import ReferenceElement
     from ancfgen.generator.registry import load_file
+    from ancfgen.generator.transform import transform
 
     (tmp_path / "quartic.py").write_text(QUARTIC)
-    specs = load_file(tmp_path / "quartic.py")
-    default = emit.BLOCKED_CONTRACTION_MIN_N
-    assert specs[0].prototype.n < default <= 12
     rng = np.random.default_rng(3)
     par = np.array([1.3, 2.0, 0.7, 1.0])
-    for spec in specs:
-        res = []
-        for threshold, sub in ((default, "scalar"), (1, "blocked")):
-            monkeypatch.setattr(emit, "BLOCKED_CONTRACTION_MIN_N", threshold)
-            el = Element(write(generate(spec, "test"), tmp_path / sub))
-            assert ("Kb[" in el.c_source) == (sub == "blocked")
-            if not res:
-                q = rng.standard_normal((3, el.ndof))
-                e0 = 0.1 * rng.standard_normal((3, el.n_measures))
-            res.append(el.force_jacobian(q, e0, par))
-        (f1, K1), (f2, K2) = res
-        assert relerr(f2, f1) < 1e-14 and relerr(K2, K1) < 1e-14
+    for spec in load_file(tmp_path / "quartic.py"):
+        el = Element(write(generate(spec, "test"), tmp_path))
+        ref = ReferenceElement(derive(transform(spec)))
+        for _ in range(3):
+            q = rng.standard_normal(el.ndof)
+            e0 = 0.1 * rng.standard_normal(el.n_measures)
+            f, K = el.force_jacobian(q, e0, par)
+            fr, Kr = ref.force_jacobian(q, e0, par)
+            assert relerr(f[0], fr) < 1e-12 and relerr(K[0], Kr) < 1e-12

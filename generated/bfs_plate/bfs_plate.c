@@ -2138,7 +2138,7 @@ void bfs_plate_force(int n, const double *restrict q, const double *restrict e0,
 }
 
 /* Force f and its exact tangent K = ∂f/∂q = Σ_t Σ_p wJ_p Σ_{d,e} (B_d ⊗ I)ᵀ ∂²W_t/∂u_d∂u_e (B_e ⊗ I).
- * Two-stage contraction T = Bᵀ H, K = T B on the upper block triangle, mirrored at the end. */
+ * Per pair of components (k ≤ l): tt = wJ H^{kl} B, K_kl += Bᵀ tt, mirrored into K at the end. */
 void bfs_plate_force_jacobian(int n, const double *restrict q, const double *restrict e0, const double *restrict par, double *restrict f, double *restrict K)
 {
     for (int el = 0; el < n; ++el) {

@@ -273,7 +273,7 @@ void spatial_cable_force(int n, const double *restrict q, const double *restrict
 }
 
 /* Force f and its exact tangent K = ∂f/∂q = Σ_t Σ_p wJ_p Σ_{d,e} (B_d ⊗ I)ᵀ ∂²W_t/∂u_d∂u_e (B_e ⊗ I).
- * Two-stage contraction T = Bᵀ H, K = T B on the upper block triangle, mirrored at the end. */
+ * Per pair of components (k ≤ l): tt = wJ H^{kl} B, K_kl += Bᵀ tt, mirrored into K at the end. */
 void spatial_cable_force_jacobian(int n, const double *restrict q, const double *restrict e0, const double *restrict par, double *restrict f, double *restrict K)
 {
     for (int el = 0; el < n; ++el) {
@@ -288,7 +288,9 @@ void spatial_cable_force_jacobian(int n, const double *restrict q, const double 
         double *restrict fe = f + (long)el * 12;
         double *restrict Ke = K + (long)el * 144;
         memset(fe, 0, sizeof(double) * 12);
-        memset(Ke, 0, sizeof(double) * 144);
+        /* Kb[c][i][j] = K[(i,k),(j,l)] for the component pairs c = (k, l), k ≤ l; scattered into Ke at the end. */
+        double Kb[6][4][4];
+        memset(Kb, 0, sizeof(Kb));
         /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
         {
             double B[5][1][4], wJ[5];
@@ -332,22 +334,105 @@ void spatial_cable_force_jacobian(int n, const double *restrict q, const double 
                         for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 3 + k];
                         fe[i * 3 + k] += wJ[p] * s;
                     }
-                double T[4][3][3];
-                for (int i = 0; i < 4; ++i)
-                    for (int k = 0; k < 3; ++k)
-                        for (int c = 0; c < 3; ++c) {
-                            double s = 0.0;
-                            for (int d = 0; d < 1; ++d) s += B[p][d][i] * H[d * 3 + k][c];
-                            T[i][k][c] = wJ[p] * s;
-                        }
-                for (int i = 0; i < 4; ++i)
-                    for (int j = i; j < 4; ++j)
-                        for (int k = 0; k < 3; ++k)
-                            for (int l = 0; l < 3; ++l) {
-                                double s = 0.0;
-                                for (int e = 0; e < 1; ++e) s += T[i][k][e * 3 + l] * B[p][e][j];
-                                Ke[(i * 3 + k) * 12 + j * 3 + l] += s;
+                /* K_kl += Bᵀ (wJ H^{kl}) B for each component pair k ≤ l (K_lk = K_klᵀ): tt = wJ H^{kl} B,
+                 * then Kb += Bᵀ tt; the innermost loops run over the contiguous shape-function index j
+                 * (vectorisable), diagonal pairs only on the upper 2×2-block triangle. */
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][0];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            double *restrict kb = Kb[0][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1];
                             }
+                        }
+                }
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][1];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        double *restrict kb = Kb[1][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j];
+                    }
+                }
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][2];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        double *restrict kb = Kb[2][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j];
+                    }
+                }
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 1][1];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            double *restrict kb = Kb[3][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1];
+                            }
+                        }
+                }
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 1][2];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        double *restrict kb = Kb[4][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j];
+                    }
+                }
+                {
+                    double tt[1][4];
+                    for (int d = 0; d < 1; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 2][2];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            double *restrict kb = Kb[5][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1];
+                            }
+                        }
+                }
             }
         }
         /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ²) with e = √(κ²); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
@@ -498,29 +583,155 @@ void spatial_cable_force_jacobian(int n, const double *restrict q, const double 
                         for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 3 + k];
                         fe[i * 3 + k] += wJ[p] * s;
                     }
-                double T[4][3][6];
-                for (int i = 0; i < 4; ++i)
-                    for (int k = 0; k < 3; ++k)
-                        for (int c = 0; c < 6; ++c) {
-                            double s = 0.0;
-                            for (int d = 0; d < 2; ++d) s += B[p][d][i] * H[d * 3 + k][c];
-                            T[i][k][c] = wJ[p] * s;
-                        }
-                for (int i = 0; i < 4; ++i)
-                    for (int j = i; j < 4; ++j)
-                        for (int k = 0; k < 3; ++k)
-                            for (int l = 0; l < 3; ++l) {
-                                double s = 0.0;
-                                for (int e = 0; e < 2; ++e) s += T[i][k][e * 3 + l] * B[p][e][j];
-                                Ke[(i * 3 + k) * 12 + j * 3 + l] += s;
+                /* K_kl += Bᵀ (wJ H^{kl}) B for each component pair k ≤ l (K_lk = K_klᵀ): tt = wJ H^{kl} B,
+                 * then Kb += Bᵀ tt; the innermost loops run over the contiguous shape-function index j
+                 * (vectorisable), diagonal pairs only on the upper 2×2-block triangle. */
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][0];
+                        const double h1 = wJ[p] * H[d * 3 + 0][3];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            const double b1 = B[p][1][i];
+                            double *restrict kb = Kb[0][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2] + b1 * tt[1][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1] + b1 * tt[1][2 * j2 + 1];
                             }
+                        }
+                }
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][1];
+                        const double h1 = wJ[p] * H[d * 3 + 0][4];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        const double b1 = B[p][1][i];
+                        double *restrict kb = Kb[1][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j] + b1 * tt[1][j];
+                    }
+                }
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 0][2];
+                        const double h1 = wJ[p] * H[d * 3 + 0][5];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        const double b1 = B[p][1][i];
+                        double *restrict kb = Kb[2][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j] + b1 * tt[1][j];
+                    }
+                }
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 1][1];
+                        const double h1 = wJ[p] * H[d * 3 + 1][4];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            const double b1 = B[p][1][i];
+                            double *restrict kb = Kb[3][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2] + b1 * tt[1][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1] + b1 * tt[1][2 * j2 + 1];
+                            }
+                        }
+                }
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 1][2];
+                        const double h1 = wJ[p] * H[d * 3 + 1][5];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i = 0; i < 4; ++i) {
+                        const double b0 = B[p][0][i];
+                        const double b1 = B[p][1][i];
+                        double *restrict kb = Kb[4][i];
+                        for (int j = 0; j < 4; ++j)
+                            kb[j] += b0 * tt[0][j] + b1 * tt[1][j];
+                    }
+                }
+                {
+                    double tt[2][4];
+                    for (int d = 0; d < 2; ++d) {
+                        const double h0 = wJ[p] * H[d * 3 + 2][2];
+                        const double h1 = wJ[p] * H[d * 3 + 2][5];
+                        for (int j = 0; j < 4; ++j)
+                            tt[d][j] = h0 * B[p][0][j] + h1 * B[p][1][j];
+                    }
+                    for (int i2 = 0; i2 < 2; ++i2)
+                        for (int r = 0; r < 2; ++r) {
+                            const int i = 2 * i2 + r;
+                            const double b0 = B[p][0][i];
+                            const double b1 = B[p][1][i];
+                            double *restrict kb = Kb[5][i];
+                            for (int j2 = i2; j2 < 2; ++j2) {
+                                kb[2 * j2] += b0 * tt[0][2 * j2] + b1 * tt[1][2 * j2];
+                                kb[2 * j2 + 1] += b0 * tt[0][2 * j2 + 1] + b1 * tt[1][2 * j2 + 1];
+                            }
+                        }
+                }
             }
         }
         for (int i = 0; i < 4; ++i)
-            for (int j = 0; j < i; ++j)
-                for (int k = 0; k < 3; ++k)
-                    for (int l = 0; l < 3; ++l)
-                        Ke[(i * 3 + k) * 12 + j * 3 + l] = Ke[(j * 3 + l) * 12 + i * 3 + k];
+            for (int j = i; j < 4; ++j) {
+                const double v = Kb[0][i][j];
+                Ke[(i * 3 + 0) * 12 + j * 3 + 0] = v;
+                Ke[(j * 3 + 0) * 12 + i * 3 + 0] = v;
+            }
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                const double v = Kb[1][i][j];
+                Ke[(i * 3 + 0) * 12 + j * 3 + 1] = v;
+                Ke[(j * 3 + 1) * 12 + i * 3 + 0] = v;
+            }
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                const double v = Kb[2][i][j];
+                Ke[(i * 3 + 0) * 12 + j * 3 + 2] = v;
+                Ke[(j * 3 + 2) * 12 + i * 3 + 0] = v;
+            }
+        for (int i = 0; i < 4; ++i)
+            for (int j = i; j < 4; ++j) {
+                const double v = Kb[3][i][j];
+                Ke[(i * 3 + 1) * 12 + j * 3 + 1] = v;
+                Ke[(j * 3 + 1) * 12 + i * 3 + 1] = v;
+            }
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                const double v = Kb[4][i][j];
+                Ke[(i * 3 + 1) * 12 + j * 3 + 2] = v;
+                Ke[(j * 3 + 2) * 12 + i * 3 + 1] = v;
+            }
+        for (int i = 0; i < 4; ++i)
+            for (int j = i; j < 4; ++j) {
+                const double v = Kb[5][i][j];
+                Ke[(i * 3 + 2) * 12 + j * 3 + 2] = v;
+                Ke[(j * 3 + 2) * 12 + i * 3 + 2] = v;
+            }
     }
 }
 
