@@ -72,7 +72,8 @@ def cmd_generate(args) -> int:
     results = []
     for spec, src, out in jobs:
         t0 = time.perf_counter()
-        results.append((generate(spec, src, None if args.quiet else _progress), out, time.perf_counter() - t0))
+        results.append((generate(spec, src, None if args.quiet else _progress, cse=args.cse), out,
+                        time.perf_counter() - t0))
     for g, out, dt in results:
         path = write(g, out)
         ops = g.rendered.manifest["op_counts"]["jacobian"]
@@ -105,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--all", action="store_true", help="all built-in elements")
     p.add_argument("--out", help="output folder (default for built-ins: the source tree's generated/)")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--cse", choices=["sympy", "symengine"], default="sympy",
+                   help="CSE backend (symengine is faster; generated/ is made with sympy)")
     p.set_defaults(func=cmd_generate)
     p = sub.add_parser("show", help="summary, formulas or C source of an element")
     p.add_argument("name")

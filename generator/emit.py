@@ -111,7 +111,7 @@ class RenderedElement:
     manifest: dict
 
 
-def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str) -> RenderedElement:
+def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: str = "sympy") -> RenderedElement:
     """Render the C source, header, manifest and formulas of one element (in memory)."""
     spec = deriv.spec
     el = deriv.element
@@ -236,6 +236,8 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str) -> Re
         "shapes": shapes,
         "op_counts": ops,
     }
+    if cse != "sympy":  # recorded only when not the default, so default output stays as it was
+        manifest["cse_backend"] = cse
     formulas = render_formulas(deriv, ctx, ops)
     files = {f"{cname}.c": c_src, f"{cname}.h": header, "formulas.md": formulas}
     manifest["files"] = {fn: hashlib.sha256(txt.encode()).hexdigest() for fn, txt in sorted(files.items())}

@@ -20,7 +20,8 @@ class Generated:
     timings: dict[str, float]
 
 
-def generate(spec: ElementSpec, source: str, progress: Callable[[str], None] | None = None) -> Generated:
+def generate(spec: ElementSpec, source: str, progress: Callable[[str], None] | None = None,
+             cse: str = "sympy") -> Generated:
     """Run every stage for one element, in memory (nothing is written)."""
     say = progress or (lambda msg: None)
     t: dict[str, float] = {}
@@ -31,11 +32,11 @@ def generate(spec: ElementSpec, source: str, progress: Callable[[str], None] | N
     say(f"{spec.name}: derive M, Q, K and ∂W/∂u, ∂²W/∂u²")
     d = derive(element)
     t["derive"] = time.perf_counter() - t0 - sum(t.values())
-    say(f"{spec.name}: optimise (CSE)")
-    opt = optimize(d)
+    say(f"{spec.name}: optimise (CSE, {cse})")
+    opt = optimize(d, cse)
     t["optimize"] = time.perf_counter() - t0 - sum(t.values())
     say(f"{spec.name}: emit C, header, manifest, formulas")
-    r = render(d, opt, source)
+    r = render(d, opt, source, cse)
     t["emit"] = time.perf_counter() - t0 - sum(t.values())
     return Generated(spec, d, r, t)
 
