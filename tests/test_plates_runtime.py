@@ -191,3 +191,16 @@ def test_plate_bad_input():
     with pytest.raises(ModelError, match="prescribed twice"):
         m.fix(mesh.edge("left")[0], "r", [2], value=0.01)
         m.build()
+
+
+def test_non_rectangular_element_is_refused():
+    m = Model(3)
+    vec = dict(r_x=(1.0, 0.0, 0.0), r_y=(0.0, 1.0, 0.0), r_xy=(0.0, 0.0, 0.0))
+    corners = [(0, 0), (1, 0), (1.2, 1), (0.2, 1)]  # a parallelogram
+    nodes = [m.add_node(r=(x, y, 0.0), **vec) for x, y in corners]
+    with pytest.raises(ModelError, match="not a rectangle"):
+        m.add_elements("bfs_plate", [nodes], E=E, nu=NU, h=H, rhoh=1.0)
+    with pytest.raises(ModelError, match="sides"):
+        m2 = Model(3)
+        nodes = [m2.add_node(r=(x, y, 0.0), **vec) for x, y in [(0, 0), (1, 0), (1, 1), (0, 1)]]
+        m2.add_elements("bfs_plate", [nodes], a=2.0, E=E, nu=NU, h=H, rhoh=1.0)
