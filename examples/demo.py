@@ -3,7 +3,7 @@
 1. generate: re-derive the built-in elements from their prototypes and compare them with the
    shipped kernels in generated/ (byte for byte);
 2. build/load: compile (or load from the cache) the kernels;
-3. check: rigid-motion invariance and finite-difference consistency of every shipped kernel;
+3. check: the paper's invariants (``ancfgen check``) on every shipped element;
 4. simulate: run the examples and print one table (case, result, reference, error, time),
    writing the plots into the output folder.
 """
@@ -16,7 +16,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 
 from ancfgen.examples._report import Row, print_table
 
@@ -55,44 +54,19 @@ def step_build() -> list[Row]:
     return rows
 
 
-def _random_rotation(rng, m: int) -> np.ndarray:
-    Q, R = np.linalg.qr(rng.standard_normal((m, m)))
-    Q = Q @ np.diag(np.sign(np.diag(R)))
-    if np.linalg.det(Q) < 0:
-        Q[:, 0] *= -1
-    return Q
-
-
-def step_check(seed: int = 1) -> list[Row]:
-    """Invariants on every shipped beam kernel: rigid motions of a straight reference give zero
-    force; central differences of the energy give the force, and of the force the Jacobian."""
-    from ancfgen.runtime.element import available, Element
-    rng = np.random.default_rng(seed)
+def step_check(names: list[str], seed: int = 1) -> list[Row]:
+    """The paper's invariants (``ancfgen check``) on each element: one row per element, listing any
+    check that fails."""
+    from ancfgen.generator.check import run_checks, subjects
     rows = []
-    for d in available():
-        el = Element(d)
-        if el.dim != 1:
-            continue
-        t0 = time.perf_counter()
-        m, L = el.m, 0.7
-        par = np.array([L, 1e3, 2.0, 1.0])[: len(el.params)]
-        r1, t = np.zeros(m), np.eye(m)[0]
-        q0 = np.concatenate([r1, t, r1 + L * t, t])
-        e0 = el.measures(q0, par)
-        Rm = _random_rotation(rng, m)
-        qr = np.concatenate([Rm @ v for v in q0.reshape(-1, m)]) + np.tile(rng.standard_normal(m), 4) * np.repeat([1, 0, 1, 0], m)
-        f_rigid = float(np.max(np.abs(el.force(qr, e0, par))))
-        rows.append(Row(f"check {el.name}: |f| under a random rigid motion", f_rigid, 0.0, time.perf_counter() - t0,
-                        "N", "", 1e-9))
-        q = q0 + 0.2 * rng.standard_normal(q0.size)
-        f, K = el.force_jacobian(q, e0, par)
-        h = 1e-6
-        fd = np.array([(el.energy(q + h * e, e0, par)[0] - el.energy(q - h * e, e0, par)[0]) / (2 * h) for e in np.eye(q.size)])
-        Kd = np.array([(el.force(q + h * e, e0, par)[0] - el.force(q - h * e, e0, par)[0]) / (2 * h) for e in np.eye(q.size)]).T
-        rows.append(Row(f"check {el.name}: energy → force, central differences", float(np.max(np.abs(fd - f[0]))),
-                        0.0, 0.0, "", f"relative to |f| = {np.max(np.abs(f)):.3g}", 1e-5 * float(np.max(np.abs(f)))))
-        rows.append(Row(f"check {el.name}: force → Jacobian, central differences", float(np.max(np.abs(Kd - K[0]))),
-                        0.0, 0.0, "", f"relative to |K| = {np.max(np.abs(K)):.3g}", 1e-5 * float(np.max(np.abs(K)))))
+    with tempfile.TemporaryDirectory() as work:
+        for name in names:
+            t0 = time.perf_counter()
+            checks = [c for subj in subjects(name, None, None, Path(work)) for c in run_checks(subj, seed)]
+            failed = [c.id for c in checks if not c.passed]
+            rows.append(Row(f"check {name}: invariants that hold (ancfgen check {name})", len(checks) - len(failed),
+                            len(checks), time.perf_counter() - t0, "checks",
+                            "failed: " + ", ".join(failed) if failed else "all pass", 0.0))
     return rows
 
 
@@ -117,8 +91,12 @@ def main(argv: list[str] | None = None) -> int:
         rows += step_generate()
     _say("[2/4] build: compiling or loading the kernels …")
     rows += step_build()
-    _say("[3/4] check: invariants of the kernels …")
-    rows += step_check()
+    from ancfgen.runtime.element import available
+    names = [d.name for d in available()]
+    if args.quick:  # one element of each kind
+        names = [n for n in names if n in ("planar_beam", "spatial_cable", "acm_plate_linear")]
+    _say(f"[3/4] check: the paper's invariants on {', '.join(names)} …")
+    rows += step_check(names)
     _say("[4/4] simulate: " + ", ".join(EXAMPLES))
     for name in EXAMPLES:
         _say(f"  … {name}")
