@@ -21,13 +21,13 @@ import numpy as np
 
 def _state(el, n, rng):
     """A batch of large-deformation states around a straight reference."""
-    par_row = {"L": 0.1, "EA": 2.1e7, "EI": 175.0, "rhoA": 0.785, "a": 0.1, "b": 0.1, "E": 2.1e11, "nu": 0.3,
+    par_row = {"L": 0.1, "EA": 2.1e7, "EI": 175.0, "kGA": 6.7e6, "rhoA": 0.785, "a": 0.1, "b": 0.1, "E": 2.1e11, "nu": 0.3,
                "h": 0.01, "rho": 7850.0, "rhoh": 78.5}
     par = np.array([[par_row.get(p, 1.0) for p in el.params]] * n)
     q0 = np.zeros(el.ndof)
     q = q0 + 0.05 * rng.standard_normal((n, el.ndof))
     for (node, vec, comp), idx in el.local_index.items():
-        if vec == "r_x" and comp == 0:
+        if vec in ("r_x", "d") and comp == 0:  # the director of a shear beam is the unit tangent
             q[:, idx] += 1.0
         if vec == "r_y" and comp == 1:
             q[:, idx] += 1.0

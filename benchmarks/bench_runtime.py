@@ -47,18 +47,28 @@ STRIP = dict(E=2.1e11, A=1e-4, I=1e-4 * 1e-4 / 12, rho=7850.0)
 PEND = dict(E=0.7e6, A=0.0018, I=1.215e-8, rho=5540.0)
 
 
-def cantilever(n: int):
+def cantilever(n: int, element: str = "planar_beam", clamp: str = "full", tip_force=None):
+    """The gravity cantilever (or, with ``tip_force`` = (Fx, Fy), a dead tip force and no gravity);
+    ``clamp="exudyn"``: Exudyn's convention (r and the y-slope fixed, the x-slope, i.e. the stretch
+    at the root, free; benchmarks/exudyn_cases.py CLAMP)."""
     m = Model(2)
-    beam = add_beam_line(m, "planar_beam", n, (0, 0), (1.0, 0), **STRIP)
-    m.clamp(beam.first)
-    m.add_gravity((0, -9.81))
+    beam = add_beam_line(m, element, n, (0, 0), (1.0, 0), **STRIP)
+    if clamp == "exudyn":
+        m.fix(beam.first, "r")
+        m.fix(beam.first, "r_x", (1,))
+    else:
+        m.clamp(beam.first)
+    if tip_force is None:
+        m.add_gravity((0, -9.81))
+    else:
+        m.add_nodal_force(beam.last, tip_force)
     s = m.build()
     return s, s.index(beam.last, "r", 1)
 
 
-def pendulum(n: int):
+def pendulum(n: int, element: str = "planar_beam"):
     m = Model(2)
-    beam = add_beam_line(m, "planar_beam", n, (0, 0), (1.2, 0), **PEND)
+    beam = add_beam_line(m, element, n, (0, 0), (1.2, 0), **PEND)
     m.pin(beam.first)
     m.add_gravity((0, -9.81))
     s = m.build()

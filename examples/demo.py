@@ -19,7 +19,8 @@ from pathlib import Path
 
 from ancfgen.examples._report import Row, print_table
 
-EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencies", "spatial_cable", "plate"]
+EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencies", "spatial_cable", "plate",
+            "timoshenko"]
 
 
 def _say(msg: str) -> None:

@@ -58,7 +58,12 @@ import sympy as sp
 # gets a value in [1, 2) derived from its position. Moderate ratios (EA/EI ≈ 30) keep the
 # large-deformation finite differences well conditioned.
 PARAMETER_VALUES = {"L": 0.9, "a": 1.1, "b": 0.8, "EA": 40.0, "EI": 1.3, "rhoA": 0.8,
-                    "E": 2.0, "nu": 0.3, "h": 0.05, "rhoh": 0.7}
+                    "E": 2.0, "nu": 0.3, "h": 0.05, "rhoh": 0.7,
+                    # triangles: a general counter-clockwise triangle with two vertices (and the edge
+                    # between them) at x = x_min, which the element-level frequency check clamps;
+                    # Morley's edge signs σ_i of both kinds
+                    "x1": 0.2, "y1": 0.1, "x2": 1.3, "y2": 0.4, "x3": 0.2, "y3": 1.0,
+                    "sigma1": 1.0, "sigma2": -1.0, "sigma3": 1.0}
 
 TOLERANCES = {
     "mass_kernel": 1e-13, "load_kernel": 1e-13,
@@ -223,7 +228,11 @@ def prepare(s: Subject) -> None:
 
 
 def numeric(s: Subject, M) -> np.ndarray:
-    return np.array(sp.Matrix(M).subs(s.subs).evalf(30), dtype=float)
+    M = sp.Matrix(M)
+    resolve = getattr(s.proto.domain, "resolve", None)  # a domain's named constants (Triangle: b_i, Δ, …)
+    if resolve is not None:
+        M = resolve(M)
+    return np.array(M.subs(s.subs).evalf(30), dtype=float)
 
 
 def random_states(s: Subject, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray, str]]:
@@ -265,7 +274,8 @@ def check_definition(s: Subject) -> list[Check]:
 
 def _kronecker_matrix(s: Subject) -> sp.Matrix:
     p = s.proto
-    return sp.Matrix(len(p.dofs), p.n, lambda j, i: d_apply(p, j, p.shape_functions[i]))
+    # DOF j applied to basis function i of its own field (w, or e.g. ψ for a rotation DOF)
+    return sp.Matrix(len(p.dofs), p.n, lambda j, i: sp.sympify(p.interpolation_value(j, i)))
 
 
 def d_apply(p, j: int, f) -> sp.Expr:
@@ -297,13 +307,17 @@ def completeness_degree(proto) -> tuple[int, sp.Expr | None]:
     """(p, first monomial of degree p + 1 that span(s) does not reproduce): the interpolant
     Σ_j φ_j(f) s_j of every monomial f of total degree ≤ p is f itself (exact, symbolic)."""
     coords = list(proto.domain.coordinates)
-    top = max(sp.Poly(sp.expand(f), *coords).total_degree() for f in proto.shape_functions)
+    # A domain may write shape functions in its own coordinates (Triangle: area coordinates) and give
+    # its canonical form for identity tests (``reduce``); otherwise polynomials in x, y and sp.expand.
+    gens = coords + list(getattr(proto.domain, "local_coordinates", ()))
+    reduce = getattr(proto.domain, "reduce", sp.expand)
+    top = max(sp.Poly(sp.expand(f), *gens).total_degree() for f in proto.shape_functions)
     found = -1
     for deg in range(top + 2):
         for f in _monomials(coords, deg):
             interp = sum((d_apply(proto, j, f) * sp.sympify(s) for j, s in enumerate(proto.shape_functions)),
                          sp.Integer(0))
-            diff = sp.expand(interp - f)
+            diff = reduce(interp - f)
             if diff != 0 and sp.simplify(diff) != 0:
                 return found, f
         found = deg
@@ -399,13 +413,13 @@ def exact_points_needed(s: Subject, kname: str) -> list[int]:
     """Gauss points per direction that integrate the conventional stiffness ``kname`` exactly."""
     dom = s.proto.domain
     _, rows, _ = s.spec.energy.linear_stiffness[kname]
+    from .derive import quantity_functions
     orders = {o for row in rows for _, o in row}
     need = []
     for c in dom.coordinates:
         deg = 0
         for o in orders:
-            degs = [sp.Poly(sp.expand(dom.derivative(sp.sympify(f), o)), *dom.coordinates).degree(c)
-                    for f in s.proto.shape_functions]
+            degs = [sp.Poly(sp.expand(f), *dom.coordinates).degree(c) for f in quantity_functions(s.proto, o)]
             deg = max(deg, max(max(degs), 0))
         need.append(math.ceil((2 * deg + 1) / 2))
     return need
@@ -429,18 +443,24 @@ def bending_acts_in_plane(s: Subject) -> bool:
     """Whether, at the stress-free reference, some strain measure varies to first order with an
     in-plane component of a derivative that K_FEM uses (r''_x of a beam, r_xx,x of a plate) — true
     for linearised bending (κ_k = r_xx,k), false for the exact curvature (∂κ/∂r'' = normal)."""
-    from .energy import local_symbols
+    from .energy import quantity_symbols, split_quantity
     _, rows, _ = s.spec.energy.linear_stiffness["K_FEM"]
     orders = {o for row in rows for _, o in row}
+    # Quantities that the in-plane (axial/membrane) stiffness uses too are not bending-only: the shear
+    # beam's K_FEM has r' (shear γ = w' − ψ), whose in-plane component is the axial strain.
+    orders -= {o for k, (_, rws, _) in s.spec.energy.linear_stiffness.items() if k != "K_FEM" for row in rws for _, o in row}
     for t in s.spec.energy.terms:
         u0 = {}
-        for d in t.derivatives:
-            for k, sym in enumerate(local_symbols(d, s.m)):
+        for key in t.derivatives:
+            vec, d = split_quantity(key)
+            if vec != "r":  # the director's reference value is r_x of the straight reference (e1)
+                d = tuple(a + (1 if c == 0 else 0) for c, a in enumerate(d))
+            for k, sym in enumerate(quantity_symbols(key, s.m)):
                 u0[sym] = 1 if (k < s.dim and sum(d) == 1 and d[k] == 1) else 0
         for d in t.derivatives:
             if d not in orders:
                 continue
-            for k, sym in enumerate(local_symbols(d, s.m)):
+            for k, sym in enumerate(quantity_symbols(d, s.m)):
                 if k < s.dim and any(sp.simplify(sp.diff(e, sym).subs(u0)) != 0 for e in t.measures):
                     return True
     return False

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from .domain import QuadraturePoint
-from .energy import EnergyTerm
+from .energy import EnergyTerm, split_quantity, term_locals
 from .transform import AncfElement
 
 
@@ -147,6 +147,13 @@ def _derive_magnitude(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
     return blocks, W, g, H
 
 
+def quantity_functions(proto, key) -> list[sp.Expr]:
+    """D^order of the shape functions of a local quantity's vector field (r: the prototype's s, d: the
+    field ψ's M), one per coordinate: the quantity is (these ⊗ I) q."""
+    vector, order = split_quantity(key)
+    return [proto.domain.derivative(sp.sympify(f), order) for f in proto.vector_functions(vector)]
+
+
 def derive(element: AncfElement) -> Derivation:
     """All symbolic content of one ANCF element (exact; nothing simplified)."""
     spec = element.spec
@@ -161,23 +168,27 @@ def derive(element: AncfElement) -> Derivation:
     load = sp.Matrix([dom.integrate(si) for si in s])
     K = {}
     for name, (factor, rows, C) in energy.linear_stiffness.items():
-        R = [[sum(coef * dom.derivative(si, order) for coef, order in row) for si in s] for row in rows]
+        fn = {o: quantity_functions(proto, o) for row in rows for _, o in row}
+        R = [[sum(coef * fn[order][i] for coef, order in row) for i in range(N)] for row in rows]
         K[name] = sp.Matrix(N, N, lambda i, j: factor * dom.integrate(
             sum(R[a][i] * C[a, b] * R[b][j] for a in range(len(rows)) for b in range(len(rows)))))
 
     params = list(dom.geometry) + list(energy.material) + [rho]
     deriv = Derivation(element, params, M, rho * load, load, K)
 
+    # A domain may keep its own normal form (Triangle: its values at quadrature points are already
+    # polynomials in its named constants); the interval and the rectangle use sp.expand.
+    expand = getattr(dom, "expand", sp.expand)
     derivative_cache: dict[tuple[int, ...], list[sp.Expr]] = {}
     for term in energy.terms:
         order = spec.order(term.name)
         qps = dom.quadrature(order)
         for d in term.derivatives:
             if d not in derivative_cache:
-                derivative_cache[d] = [sp.expand(dom.derivative(si, d)) for si in s]
-        tables = [{d: [sp.expand(dom.evaluate(f, qp.point)) for f in derivative_cache[d]] for d in term.derivatives}
+                derivative_cache[d] = [expand(f) for f in quantity_functions(proto, d)]
+        tables = [{d: [expand(dom.evaluate(f, qp.point)) for f in derivative_cache[d]] for d in term.derivatives}
                   for qp in qps]
-        u = term.local_vector(energy.m)
+        u = term_locals(term, energy.m)
         e0 = term.reference_symbols()
         derive_term = _derive_magnitude if term.kind == "magnitude" else _derive_quadratic
         blocks, W, g, H = derive_term(term, u, e0)

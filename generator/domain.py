@@ -7,6 +7,7 @@ derivatives and quadrature points are expressions in the geometry parameters.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -189,3 +190,437 @@ class Rectangle(Domain):
 
     def canonical(self):
         return f"Rectangle(a={self.a}, b={self.b})"
+
+
+# --------------------------------------------------------------------------- triangles
+L1, L2, L3 = sp.symbols("L1 L2 L3", real=True)
+AREA_COORDINATES = (L1, L2, L3)
+
+# Named geometry constants of a triangle. Shape functions may use them; the Triangle domain
+# replaces them by their expressions in the vertex coordinates (``Triangle.values``) whenever a
+# result leaves the domain (evaluate, integrate, to_material), so nothing but kernel parameters
+# reaches the C source. Edge i is the edge opposite vertex i; (i, j, k) cyclic.
+TRIANGLE_B = sp.symbols("b_1 b_2 b_3", real=True)  # b_i = y_j − y_k
+TRIANGLE_C = sp.symbols("c_1 c_2 c_3", real=True)  # c_i = x_k − x_j
+TRIANGLE_D = sp.Symbol("Delta", positive=True)  # Δ = 2A (twice the signed area; > 0 counter-clockwise)
+TRIANGLE_LSQ = sp.symbols("lsq_1 lsq_2 lsq_3", positive=True)  # l_i² = b_i² + c_i²
+TRIANGLE_L = sp.symbols("l_1 l_2 l_3", positive=True)  # l_i = √(l_i²), length of edge i
+TRIANGLE_MU = sp.symbols("mu_1 mu_2 mu_3", real=True)  # μ_i = (l_k² − l_j²)/l_i² (Specht)
+
+# Symmetric quadrature rules on the triangle, as orbits in area coordinates with weights normalised
+# to Σ w = 1 (∫ f dA ≈ A Σ_p w_p f(p)). '3': the centroid; '21' (a, w): the 3 points (a, a, 1 − 2a);
+# '111' (a, b, w): the 6 permutations of (a, b, 1 − a − b). Degrees 1, 2, 5 are closed forms
+# (centroid; the interior 3-point rule of Strang & Fix 1973; Radon's 7-point rule, 1948). Degrees 4
+# and 6 are Dunavant's rules (Int. J. Numer. Meth. Eng. 21 (1985) 1129–1148, 6 and 12 points, all
+# points interior, positive weights), re-solved here from his 15-digit values by Newton iterations on
+# the moment equations of every monomial up to the degree at 60 digits (residual < 1e-60) and
+# tabulated with 40 digits; tests/test_triangles.py re-checks exactness against
+# ∫ L1^a L2^b L3^c dA = 2A a! b! c!/(a + b + c + 2)!.
+_R15 = sp.sqrt(15)
+TRIANGLE_RULES: dict[int, tuple[str, list]] = {
+    1: ("1-point centroid rule", [("3", 1)]),
+    2: ("3-point interior rule (Strang & Fix 1973)", [("21", sp.Rational(1, 6), sp.Rational(1, 3))]),
+    4: ("6-point rule (Dunavant 1985)", [
+        ("21", "0.09157621350977074345957146340220150785433", "0.1099517436553218676383263249002105289631"),
+        ("21", "0.4459484909159648863183292538830519883991", "0.2233815896780114656950070084331228043703")]),
+    5: ("7-point rule (Radon 1948)", [
+        ("3", sp.Rational(9, 40)),
+        ("21", (6 - _R15) / 21, (155 - _R15) / 1200),
+        ("21", (6 + _R15) / 21, (155 + _R15) / 1200)]),
+    6: ("12-point rule (Dunavant 1985)", [
+        ("21", "0.063089014491502228340331602870819157341", "0.05084490637020681692093680910686898404679"),
+        ("21", "0.249286745170910421291638553107019076088", "0.1167862757263793660252896113855794413261"),
+        ("111", "0.05314504984481694735324967163139814699377", "0.3103524510337844054166077339565521532032",
+         "0.08285107561837357519355345642044245398023")]),
+}
+
+
+def _qf(v) -> sp.Float:
+    """A tabulated value (decimal string or exact sympy number) as a QUAD_DIGITS-digit Float."""
+    return sp.Float(v, QUAD_DIGITS) if isinstance(v, str) else sp.Float(sp.N(v, QUAD_DIGITS + 10), QUAD_DIGITS)
+
+
+def triangle_rule_degree(order: int) -> int:
+    """The tabulated degree used for a requested degree: the lowest one ≥ ``order``."""
+    for d in sorted(TRIANGLE_RULES):
+        if d >= order:
+            return d
+    raise ValueError(f"no symmetric triangle rule of degree {order}; tabulated degrees are {sorted(TRIANGLE_RULES)}")
+
+
+@lru_cache(maxsize=None)
+def triangle_rule(order: int) -> tuple[tuple[tuple[sp.Float, sp.Float, sp.Float], sp.Float], ...]:
+    """((L1, L2, L3), w) of the symmetric rule exact to degree ≥ ``order``; Σ w = 1."""
+    import itertools
+    out = []
+    for orbit in TRIANGLE_RULES[triangle_rule_degree(order)][1]:
+        kind, *vals = orbit
+        if kind == "3":
+            third = sp.Float(sp.Rational(1, 3), QUAD_DIGITS)
+            out.append(((third, third, third), _qf(vals[0])))
+        elif kind == "21":
+            a, w = _qf(vals[0]), _qf(vals[1])
+            c = sp.Float(1 - 2 * a, QUAD_DIGITS)
+            out += [((a, a, c), w), ((a, c, a), w), ((c, a, a), w)]
+        else:
+            a, b, w = _qf(vals[0]), _qf(vals[1]), _qf(vals[2])
+            c = sp.Float(1 - a - b, QUAD_DIGITS)
+            out += [(p, w) for p in itertools.permutations((a, b, c))]
+    return tuple(out)
+
+
+
+# ---- exact sparse polynomials for the triangle (integrals and quadrature-point values)
+# Polynomials in the area coordinates, the triangle constants, any other symbols and the inverses of
+# symbols, with integer coefficients over one common denominator. A monomial is one Python integer:
+# 8 bits per variable slot (slots 0–2: L1, L2, L3), so multiplying monomials is adding integers.
+# sympy's ring arithmetic does the same ~10× slower; the Specht element's 4 × 81 stiffness integrals
+# are the hot spot of its generation.
+_BITS = 8
+_MASK = (1 << _BITS) - 1
+_SLOT: dict = {L1: 0, L2: 1, L3: 2}  # symbol or ("inv", symbol) → slot
+_SLOT_KEY: list = [L1, L2, L3]
+
+
+def _slot(key) -> int:
+    k = _SLOT.get(key)
+    if k is None:
+        k = _SLOT[key] = len(_SLOT_KEY)
+        _SLOT_KEY.append(key)
+    return k
+
+
+def _padd(p, q):
+    (tp, dp), (tq, dq) = p, q
+    den = dp * dq // math.gcd(dp, dq)
+    fp, fq = den // dp, den // dq
+    out = {e: c * fp for e, c in tp.items()} if fp != 1 else dict(tp)
+    get = out.get
+    for e, c in tq.items():
+        out[e] = get(e, 0) + c * fq
+    return _pnorm({e: c for e, c in out.items() if c}, den)
+
+
+def _pmul(p, q):
+    (tp, dp), (tq, dq) = p, q
+    if len(tp) < len(tq):
+        tp, tq = tq, tp
+    out: dict[int, int] = {}
+    get = out.get
+    for e2, c2 in tq.items():
+        for e1, c1 in tp.items():
+            k = e1 + e2
+            out[k] = get(k, 0) + c1 * c2
+    return _pnorm({e: c for e, c in out.items() if c}, dp * dq)
+
+
+def _pnorm(terms, den):
+    g = den
+    for c in terms.values():
+        g = math.gcd(g, c)
+        if g == 1:
+            break
+    if g != 1:
+        terms = {e: c // g for e, c in terms.items()}
+        den //= g
+    return terms, den
+
+
+def _ppow(p, n):
+    out = ({0: 1}, 1)
+    while n:
+        if n & 1:
+            out = _pmul(out, p)
+        n >>= 1
+        if n:
+            p = _pmul(p, p)
+    return out
+
+
+_POLY_CACHE: dict = {}
+
+
+def _to_poly(expr: sp.Expr):
+    """expr as an exact sparse polynomial (raises _NotLaurent for anything else); cached by expression."""
+    hit = _POLY_CACHE.get(expr)
+    if hit is not None:
+        return hit
+    if expr.is_Add or expr.is_Mul:
+        parts = [_to_poly(t) for t in expr.args]
+        out = parts[0]
+        for q in parts[1:]:
+            out = _padd(out, q) if expr.is_Add else _pmul(out, q)
+    elif expr.is_Rational:
+        out = ({0: int(expr.p)}, int(expr.q)) if expr.p else ({}, 1)
+    elif expr.is_Symbol:
+        out = ({1 << (_BITS * _slot(expr)): 1}, 1)
+    elif expr.is_Pow and expr.exp.is_Integer and (expr.exp > 0 or expr.base.is_Symbol):
+        n = int(expr.exp)
+        if n > 0:
+            out = _ppow(_to_poly(expr.base), n)
+        else:
+            out = ({(-n) << (_BITS * _slot(("inv", expr.base))): 1}, 1)
+    else:
+        raise _NotLaurent(expr)
+    if len(_POLY_CACHE) > 200000:
+        _POLY_CACHE.clear()
+    _POLY_CACHE[expr] = out
+    return out
+
+
+@lru_cache(maxsize=65536)
+def _net_exponents(rest: int) -> tuple:
+    """((symbol, net exponent), …) of the non-area-coordinate slots packed in ``rest`` (slot 3 at bit 0),
+    s·(1/s) cancelled, sorted by name."""
+    net: dict = {}
+    k = 3
+    while rest:
+        e = rest & _MASK
+        if e:
+            key = _SLOT_KEY[k]
+            sym, sign = (key[1], -1) if isinstance(key, tuple) else (key, 1)
+            net[sym] = net.get(sym, 0) + sign * e
+        rest >>= _BITS
+        k += 1
+    return tuple(sorted(((s, e) for s, e in net.items() if e), key=lambda kv: kv[0].name))
+
+
+@lru_cache(maxsize=65536)
+def _monomial(net: tuple) -> sp.Expr:
+    return sp.Mul(*[s ** e for s, e in net])
+
+
+def _from_rest(acc: dict, make) -> sp.Expr:
+    """Σ over packed monomials with coefficients make(v); the common monomial factor is taken out
+    (Δ⁻² × (…) instead of a Δ⁻² in every term)."""
+    merged: dict = {}
+    for rest, v in acc.items():
+        key = _net_exponents(rest)
+        merged[key] = merged.get(key, 0) + v
+    terms = [(dict(k), make(v)) for k, v in merged.items() if v != 0]
+    terms = [(k, c) for k, c in terms if c != 0]
+    if not terms:
+        return sp.Integer(0)
+    syms = set().union(*[set(k) for k, _ in terms])
+    common = {s: min(k.get(s, 0) for k, _ in terms) for s in syms}
+    common = {s: e for s, e in common.items() if e}
+    body = sp.Add(*[c * _monomial(tuple(sorted(((s, e - common.get(s, 0)) for s, e in k.items()
+                                                 if e != common.get(s, 0)), key=lambda kv: kv[0].name)))
+                    for k, c in terms])
+    return _monomial(tuple(sorted(common.items(), key=lambda kv: kv[0].name))) * body
+
+
+class Triangle(Domain):
+    """A triangle with vertices (x1, y1), (x2, y2), (x3, y3), counter-clockwise, in area coordinates.
+
+    Kernel inputs: the element's geometry parameters are the six vertex coordinates
+    ``x1, y1, x2, y2, x3, y3`` (any translated frame gives the same kernels: every result depends on
+    coordinate differences only), followed by optional extra parameters ``signs`` (Morley's edge
+    signs σ_i). All of them may take either sign (``signed_geometry``).
+
+    Shape functions are written in the area coordinates L1, L2, L3 (``local_coordinates``, symmetric:
+    L1 + L2 + L3 = 1 holds at every point the domain evaluates) and in the named triangle constants
+    (``constant_definitions``, in this order; (i, j, k) cyclic, edge i opposite vertex i):
+
+        b_i = y_j − y_k,  c_i = x_k − x_j,  Δ = 2A = b_1 c_2 − b_2 c_1,
+        lsq_i = l_i² = b_i² + c_i²,  l_i = √(lsq_i) (length of edge i),  μ_i = (l_k² − l_j²)/l_i² (Specht),
+
+    The unit outward normal of edge i is n_i = −(b_i, c_i)/l_i and its height h_i = Δ/l_i.
+    Derived expressions (quadrature tables and weights, M, Q, K) keep these constants as symbols: the
+    generated C evaluates each once per element (``const double G_b_1 = P_y2 - P_y3;``), and
+    ``resolve`` replaces them by their expressions in the vertex coordinates (``values``) for sympy
+    and numpy consumers. Values at nodes, ``to_material`` and ``reduce`` are resolved.
+
+    ``coordinates`` are the material coordinates x, y (what DOF kinds and energy derivatives mean):
+    x = Σ L_i x_i, ∂L_i/∂x = b_i/Δ, ∂L_i/∂y = c_i/Δ. ``derivative`` eliminates L1 = 1 − L2 − L3 and
+    applies ∂/∂x = (b_2 ∂/∂L2 + b_3 ∂/∂L3)/Δ, ∂/∂y = (c_2 ∂/∂L2 + c_3 ∂/∂L3)/Δ (equal to
+    Σ_i b_i/Δ ∂/∂L_i on L1 + L2 + L3 = 1, with two terms instead of three); an expression may also
+    contain x, y, which are replaced by Σ L_i x_i, Σ L_i y_i. Nodes are given in x, y (expressions in
+    the vertex coordinates); quadrature points map the area coordinates to numbers.
+
+    Exact integrals: ∫ L1^a L2^b L3^c dA = Δ a! b! c!/(a + b + c + 2)! (exact sparse polynomial
+    arithmetic). Quadrature ``order`` is the polynomial degree of the rule (``TRIANGLE_RULES``:
+    degrees 1, 2, 4, 5, 6 with 1, 3, 6, 7, 12 points; degree 3 uses the degree-4 rule). The reference
+    coordinates of the shape kernel and of ``node_reference`` are (ξ, η) = (L2, L3): vertex 1 at
+    (0, 0), 2 at (1, 0), 3 at (0, 1), x = x1 + ξ(x2 − x1) + η(x3 − x1). Kernels assume a
+    counter-clockwise triangle (Δ > 0): a clockwise one gives negative weights and masses; the
+    runtime (runtime/trimesh.py) refuses it.
+    """
+
+    dim = 2
+    admissible_description = ("a polynomial in the area coordinates L1, L2, L3 (and x, y), with coefficients in "
+                              "the vertex coordinates and the triangle constants b_i, c_i, Delta, lsq_i, l_i, mu_i")
+
+    def __init__(self, vertices: tuple | None = None, signs: tuple = ()):
+        v = tuple(vertices) if vertices is not None else sp.symbols("x1 y1 x2 y2 x3 y3", real=True)
+        if len(v) != 6:
+            raise ValueError("Triangle(vertices=...) takes six symbols x1, y1, x2, y2, x3, y3")
+        self.vertices = v
+        self.signs = tuple(signs)
+        self.X = ((v[0], v[1]), (v[2], v[3]), (v[4], v[5]))
+        self.coordinates = (x, y)
+        self.geometry = v + self.signs
+        self.signed_geometry = self.geometry
+        self.local_coordinates = AREA_COORDINATES
+        self.b, self.c, self.D, self.l, self.mu = TRIANGLE_B, TRIANGLE_C, TRIANGLE_D, TRIANGLE_L, TRIANGLE_MU
+        self.lsq = TRIANGLE_LSQ
+        self.constants = self.b + self.c + (self.D,) + self.lsq + self.l + self.mu
+        self.internal_symbols = AREA_COORDINATES + self.constants
+        self.extra_symbols = self.internal_symbols  # allowed in shape functions (Prototype.validate)
+        X, b, c = self.X, self.b, self.c
+        cyc = ((0, 1, 2), (1, 2, 0), (2, 0, 1))
+        defs = [(b[i], X[j][1] - X[k][1]) for i, j, k in cyc] + [(c[i], X[k][0] - X[j][0]) for i, j, k in cyc]
+        defs.append((self.D, b[0] * c[1] - b[1] * c[0]))
+        lsq = self.lsq
+        defs += [(lsq[i], b[i] ** 2 + c[i] ** 2) for i in range(3)]
+        defs += [(self.l[i], sp.sqrt(lsq[i])) for i in range(3)]
+        defs += [(self.mu[i], (lsq[k] - lsq[j]) / lsq[i]) for i, j, k in cyc]
+        self.constant_definitions = defs
+        values: dict = {}
+        for sym, d in defs:
+            values[sym] = d.xreplace(values)
+        # Δ in the usual vertex form (equal to b_1 c_2 − b_2 c_1)
+        values[self.D] = (X[1][0] - X[0][0]) * (X[2][1] - X[0][1]) - (X[2][0] - X[0][0]) * (X[1][1] - X[0][1])
+        self.values = values
+        self._integrals: dict = {}
+
+    # ---------------------------------------------------------------- helpers
+    def resolve(self, expr: sp.Expr) -> sp.Expr:
+        """Replace the triangle constants by their expressions in the vertex coordinates."""
+        return sp.sympify(expr).xreplace(self.values)
+
+    def _xy(self, lv: dict) -> dict:
+        return {x: sum(lv[L] * X[0] for L, X in zip(AREA_COORDINATES, self.X)),
+                y: sum(lv[L] * X[1] for L, X in zip(AREA_COORDINATES, self.X))}
+
+    def _no_xy(self, expr: sp.Expr) -> sp.Expr:
+        expr = sp.sympify(expr)
+        return expr.xreplace(self._xy({L: L for L in AREA_COORDINATES})) if expr.has(x) or expr.has(y) else expr
+
+    def area_coordinates_of(self, px, py) -> dict:
+        """Exact area coordinates of the material point (px, py) (expressions in the vertices)."""
+        X = self.X
+        den = self.values[self.D]
+        out = {}
+        for L, (i, j, k) in zip(AREA_COORDINATES, ((0, 1, 2), (1, 2, 0), (2, 0, 1))):
+            num = (X[j][0] - px) * (X[k][1] - py) - (X[k][0] - px) * (X[j][1] - py)
+            out[L] = sp.cancel(num / den)
+        return out
+
+    def reference_of(self, point: dict) -> tuple:
+        """(ξ, η) = (L2, L3) of a node given in material coordinates."""
+        lv = self.area_coordinates_of(sp.sympify(point[x]), sp.sympify(point[y]))
+        return (lv[L2], lv[L3])
+
+    def expand(self, expr: sp.Expr) -> sp.Expr:
+        """derive.py's normal form: none (this domain's derivatives and quadrature-point values are
+        already in their final form; multiplying them out would only make them longer)."""
+        return expr
+
+    def reduce(self, expr: sp.Expr) -> sp.Expr:
+        """A canonical form for identity tests: x, y and L1 eliminated, constants resolved, cancelled
+        (a rational function of L2, L3 and the vertex coordinates; 0 exactly when expr vanishes)."""
+        e = self.resolve(self._no_xy(expr).xreplace({L1: 1 - L2 - L3}))
+        return sp.cancel(sp.expand(e))
+
+    # ---------------------------------------------------------------- Domain interface
+    def is_admissible(self, expr):
+        return sp.sympify(expr).is_polynomial(x, y, *AREA_COORDINATES)
+
+    def derivative(self, expr, order):
+        expr = sp.sympify(expr)
+        if any(order[2:]):
+            return sp.Integer(0)
+        if not any(order):
+            return expr
+        expr = self._no_xy(expr).xreplace({L1: 1 - L2 - L3})
+        b, c, D = self.b, self.c, self.D
+        for _ in range(order[0]):
+            expr = (b[1] * sp.diff(expr, L2) + b[2] * sp.diff(expr, L3)) / D
+        for _ in range(order[1] if len(order) > 1 else 0):
+            expr = (c[1] * sp.diff(expr, L2) + c[2] * sp.diff(expr, L3)) / D
+        return expr
+
+    def evaluate(self, expr, point):
+        """expr at a point given in material coordinates {x: …, y: …} (a node: exact, constants
+        resolved) or in area coordinates {L1: …, L2: …, L3: …} (a quadrature point: a polynomial in
+        the constants with QUAD_DIGITS-digit coefficients; round-off below 1e-24 is dropped)."""
+        keys = set(point)
+        expr = sp.sympify(expr)
+        if keys == {x, y}:
+            lv = self.area_coordinates_of(sp.sympify(point[x]), sp.sympify(point[y]))
+            e = expr.xreplace({x: point[x], y: point[y]}).xreplace(lv)
+            return self.resolve(e)
+        if not keys or not keys <= set(AREA_COORDINATES):
+            raise ValueError(f"triangle point {point}: give x, y or the area coordinates L1, L2, L3")
+        lv = {L: sp.sympify(v) for L, v in point.items()}
+        missing = [L for L in AREA_COORDINATES if L not in lv]
+        if len(missing) > 1:
+            raise ValueError(f"triangle point {point} needs at least two area coordinates")
+        if missing:
+            lv[missing[0]] = 1 - sum(lv.values())
+        expr = self._no_xy(expr)
+        try:
+            terms, den = _to_poly(expr)
+        except _NotLaurent:
+            return sp.expand(expr.xreplace(lv))
+        import mpmath
+        with mpmath.workdps(QUAD_DIGITS + 10):
+            lm = [mpmath.mpf(lv[L]) if not lv[L].is_Rational else mpmath.mpf(int(lv[L].p)) / int(lv[L].q)
+                  for L in AREA_COORDINATES]
+            acc: dict = {}
+            for e, cf in terms.items():
+                v = mpmath.mpf(cf) / den * lm[0] ** (e & _MASK) * lm[1] ** ((e >> _BITS) & _MASK) \
+                    * lm[2] ** ((e >> 2 * _BITS) & _MASK)
+                rest = e >> 3 * _BITS
+                acc[rest] = acc.get(rest, 0) + v
+            tiny = mpmath.mpf(10) ** -24
+            return _from_rest(acc, lambda v: sp.Float(v, QUAD_DIGITS) if abs(v) > tiny else 0)
+
+    def integrate(self, expr):
+        """Exact ∫ expr dA over the triangle, in the constants (see the class docstring)."""
+        expr = sp.sympify(expr)
+        hit = self._integrals.get(expr)
+        if hit is not None:
+            return hit
+        e = self._no_xy(expr)
+        try:
+            terms, den = _to_poly(e)
+        except _NotLaurent:  # e.g. square roots of vertex coordinates: resolve and integrate with sympy
+            poly = sp.Poly(sp.expand(self.resolve(e)), *AREA_COORDINATES)
+            out = self.D * sum((coef * sp.factorial(a) * sp.factorial(b) * sp.factorial(c) / sp.factorial(a + b + c + 2)
+                                for (a, b, c), coef in poly.terms()), sp.Integer(0))
+            self._integrals[expr] = out
+            return out
+        degs = [(e & _MASK, (e >> _BITS) & _MASK, (e >> 2 * _BITS) & _MASK) for e in terms]
+        top = max((a + b + c for a, b, c in degs), default=0) + 2
+        fact = [1]
+        for k in range(1, top + 1):
+            fact.append(fact[-1] * k)
+        acc: dict = {}
+        for (e, cf), (a, b, c) in zip(terms.items(), degs):
+            rest = e >> 3 * _BITS
+            acc[rest] = acc.get(rest, 0) + cf * fact[a] * fact[b] * fact[c] * (fact[top] // fact[a + b + c + 2])
+        scale = den * fact[top]
+        out = self.D * _from_rest(acc, lambda v: sp.Rational(v, scale))
+        self._integrals[expr] = out
+        return out
+
+    def to_material(self, reference):
+        xi, eta = reference
+        lv = {L1: 1 - xi - eta, L2: xi, L3: eta}
+        return {**lv, **self._xy(lv), **self.values}
+
+    def quadrature(self, order):
+        return [QuadraturePoint((p[1], p[2]), {L1: p[0], L2: p[1], L3: p[2]}, w * self.D / 2)
+                for p, w in triangle_rule(order)]
+
+    def describe_quadrature(self, order):
+        d = triangle_rule_degree(order)
+        asked = f", for degree {order}" if d != order else ""
+        return f"symmetric {TRIANGLE_RULES[d][0]} on the triangle, exact to degree {d}{asked}"
+
+    def canonical(self):
+        v = ", ".join(f"({a}, {b})" for a, b in self.X)
+        s = f"; signs {', '.join(map(str, self.signs))}" if self.signs else ""
+        return f"Triangle(vertices {v}; area coordinates L1, L2, L3{s})"

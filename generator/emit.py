@@ -19,7 +19,8 @@ import sympy as sp
 
 from .cprinter import ccode
 from .derive import Derivation, Guard
-from .energy import local_name
+from .energy import quantity_name, split_quantity
+from .prototype import FIELDS
 from .optimize import OptimizedAssign, OptimizedTerm
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
@@ -91,14 +92,15 @@ def _latex_symbol_names(deriv: Derivation) -> dict:
     dim = deriv.spec.prototype.domain.dim
     names = {}
     for t in deriv.terms:
-        for d in t.term.derivatives:
+        for key in t.term.derivatives:
+            vec, d = split_quantity(key)  # vector field (r, or the director d) and derivative order
             for k in range(deriv.spec.m):
-                sym = sp.Symbol(f"{local_name(d)}{k}", real=True)
+                sym = sp.Symbol(f"{quantity_name(key)}{k}", real=True)
                 if dim == 1:
-                    names[sym] = r"r" + "'" * d[0] + "_{" + "xyz"[k] + "}"
+                    names[sym] = vec + "'" * d[0] + "_{" + "xyz"[k] + "}"
                 else:
                     sub = "".join(c * n for c, n in zip("xy", d))
-                    names[sym] = r"r_{" + sub + r"," + "xyz"[k] + "}"
+                    names[sym] = vec + r"_{" + sub + r"," + "xyz"[k] + "}"
         for k, e in enumerate(t.e0):
             names[e] = t.term.measure_names[k].replace("²", "^2").replace("ε", r"\varepsilon").replace("κ", r"\kappa") + "_0"
     return names
@@ -121,6 +123,11 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
     N, m = proto.n, spec.m
     subs = {p: sp.Symbol(param_cname(p)) for p in deriv.params}
     params = [{"name": p.name, "cname": param_cname(p), "index": i} for i, p in enumerate(deriv.params)]
+    # Named constants of the domain (Triangle: b_i, c_i, Δ, l_i, μ_i in the vertex coordinates), kept as
+    # symbols in tables, weights, M and Q and evaluated once per element as C locals G_<name>; the
+    # interval and the rectangle have none.
+    constant_defs = list(getattr(dom, "constant_definitions", ()))
+    subs.update({c: sp.Symbol(f"G_{c.name}") for c, _ in constant_defs})
 
     def names_in(exprs) -> set[str]:
         out: set[str] = set()
@@ -128,14 +135,22 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
             out |= {s.name for s in sp.sympify(e).free_symbols}
         return out
 
+    def constants_for(exprs) -> tuple[list[tuple[str, str]], set[str]]:
+        """(C definitions of the constants the expressions use, in dependency order; every name used)."""
+        need = names_in(exprs)
+        for c, d in reversed(constant_defs):
+            if c.name in need:
+                need |= names_in([d])
+        return [(f"G_{c.name}", ccode(d.xreplace(subs))) for c, d in constant_defs if c.name in need], need
+
     terms_ctx = []
     offset = 0
     for t, ot in zip(deriv.terms, optimized):
         tables_c = [[[ccode(sp.sympify(v).xreplace(subs)) for v in qp_tab[d]] for d in t.term.derivatives]
                     for qp_tab in t.tables]
         weights_c = [ccode(sp.sympify(qp.weight).xreplace(subs)) for qp in t.quadrature]
-        table_params = names_in([v for qp_tab in t.tables for d in t.term.derivatives for v in qp_tab[d]]
-                                + [qp.weight for qp in t.quadrature])
+        table_constants, table_params = constants_for(
+            [v for qp_tab in t.tables for d in t.term.derivatives for v in qp_tab[d]] + [qp.weight for qp in t.quadrature])
         local_names = [s.name for s in t.u]
         e0_names = [s.name for s in t.e0]
         unused = {}
@@ -147,8 +162,8 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
             "name": t.term.name, "kind": t.term.kind, "order": t.order, "nqp": len(t.quadrature),
             "nd": len(t.term.derivatives), "nu": t.nu, "nmeas": t.nmeas, "offset": offset,
             "quad_desc": dom.describe_quadrature(t.order),
-            "deriv_names": [local_name(d) for d in t.term.derivatives],
-            "tables": tables_c, "weights": weights_c, "table_params": table_params,
+            "deriv_names": [quantity_name(d) for d in t.term.derivatives],
+            "tables": tables_c, "weights": weights_c, "table_params": table_params, "table_constants": table_constants,
             "local_names": local_names, "e0_names": e0_names, "unused": unused,
             "W_text": f"W = ½ (e − e0)ᵀ D (e − e0), e = ({', '.join(t.term.measure_names)})"
                       + (" with e = √(κ²)" if t.term.kind == "magnitude" else ""),
@@ -157,9 +172,12 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
         offset += len(t.quadrature) * t.nmeas
 
     mass = [(i, j, ccode(deriv.M_FEM[i, j].xreplace(subs))) for i in range(N) for j in range(i, N)]
+    mass_constants, mass_params = constants_for(deriv.M_FEM)
+    load_constants, load_params = constants_for(deriv.load_shape)
     load = [ccode(v.xreplace(subs)) for v in deriv.load_shape]
     ref = sp.symbols(f"xi0:{dom.dim}")
-    shape_exprs = [sp.expand(sp.sympify(s).subs(dom.to_material(ref))) for s in proto.shape_functions]
+    expand = getattr(dom, "expand", sp.expand)  # the domain's normal form (derive.py); sp.expand by default
+    shape_exprs = [expand(sp.sympify(s).subs(dom.to_material(ref))) for s in proto.shape_functions]
     shape = [ccode(e.xreplace(subs)) for e in shape_exprs]
     sigs = signatures(cname)
 
@@ -171,6 +189,8 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
         f"Prototype: {proto.name} — {proto.description}",
         f"  reference: {proto.reference}" if proto.reference else "  reference: —",
         f"  {N} shape functions on {dom.canonical()}; ANCF transform S = s ⊗ I_{m}, {el.ndof} coordinates",
+        *[f"  field {f}: ANCF vector {FIELDS[f][0]} = (M ⊗ I_{m}) q with M = ({', '.join(str(sp.factor(e)) for e in fs)})"
+          for f, fs in sorted(proto.fields.items())],
         f"Energy: {energy.name} — {energy.description}",
     ]
     for tc in terms_ctx:
@@ -189,7 +209,8 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
                coordinate_lines=coordinate_lines, N=N, m=m, ndof=el.ndof, dim=dom.dim, params=params,
                nmeas=deriv.n_measures, terms=terms_ctx, mass=mass, load=load, shape=shape,
                density=energy.density.name, measure_word="length" if dom.dim == 1 else "area",
-               mass_params=names_in(deriv.M_FEM), load_params=names_in(deriv.load_shape),
+               mass_params=mass_params, load_params=load_params, mass_constants=mass_constants,
+               load_constants=load_constants,
                shape_params=names_in(shape_exprs),
                sig_energy=sigs["energy"], sig_force=sigs["force"], sig_jacobian=sigs["jacobian"],
                sig_measures=sigs["measures"], sig_mass=sigs["mass"], sig_load=sigs["load"], sig_shape=sigs["shape"],
@@ -238,6 +259,12 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
     }
     if cse != "sympy":  # recorded only when not the default, so default output stays as it was
         manifest["cse_backend"] = cse
+    # Domains other than the interval and the rectangle (whose layouts the runtime knows) record the
+    # reference coordinates of their nodes and which geometry parameters may be negative.
+    if hasattr(dom, "reference_of"):
+        manifest["prototype"]["node_reference"] = [[float(v) for v in dom.reference_of(nd)] for nd in proto.nodes]
+    if getattr(dom, "signed_geometry", ()):
+        manifest["prototype"]["signed_parameters"] = [g.name for g in dom.signed_geometry]
     formulas = render_formulas(deriv, ctx, ops)
     files = {f"{cname}.c": c_src, f"{cname}.h": header, "formulas.md": formulas}
     manifest["files"] = {fn: hashlib.sha256(txt.encode()).hexdigest() for fn, txt in sorted(files.items())}
@@ -272,7 +299,8 @@ def render_formulas(deriv: Derivation, ctx: dict, ops: dict) -> str:
         dofs=[(j + 1, d.node + 1, d.kind, d.ancf_name) for j, d in enumerate(spec.prototype.dofs)],
         q=[c.label for c in deriv.element.coordinates],
         M=_latex_matrix(deriv.M_FEM, names), Q=_latex_matrix(deriv.Q_FEM.T, names),
-        K=[(k, _latex_matrix(v, names)) for k, v in deriv.K_FEM.items()], terms=terms, ops=ops)
+        K=[(k, _latex_matrix(v, names)) for k, v in deriv.K_FEM.items()], terms=terms, ops=ops,
+        constants=[(lat(c), lat(d)) for c, d in getattr(spec.prototype.domain, "constant_definitions", ())])
 
 
 def publish(rendered: RenderedElement, out_root: str | os.PathLike) -> Path:

@@ -30,6 +30,37 @@ def local_symbols(order: tuple[int, ...], m: int) -> sp.Matrix:
     name = local_name(order)
     return sp.Matrix([sp.Symbol(f"{name}{k}", real=True) for k in range(m)])
 
+# Local quantities of further ANCF vector fields (the director d of a shear beam) are keyed by the
+# field's name and the derivative order, ("d", 0) = d and ("d", 1) = d' on a 1D domain; a plain order
+# tuple (1,) is a derivative of the position r, as before.
+def split_quantity(key: tuple) -> tuple[str, tuple[int, ...]]:
+    """A local-quantity key → (ANCF vector field, derivative order): (1,) → ('r', (1,)), ('d', 1) → ('d', (1,))."""
+    if key and isinstance(key[0], str):
+        return key[0], tuple(key[1:])
+    return "r", tuple(key)
+
+
+def quantity_name(key: tuple) -> str:
+    """C-friendly name of a local quantity: as ``local_name`` for r; 'd', 'dx' for the director and d'."""
+    vector, order = split_quantity(key)
+    if vector == "r":
+        return local_name(order)
+    return vector + "".join(c * k for c, k in zip("xy", order))
+
+
+def quantity_symbols(key: tuple, m: int) -> sp.Matrix:
+    """The m components of a local quantity as sympy symbols (rx0, …; d0, d1, dx0, dx1)."""
+    vector, order = split_quantity(key)
+    if vector == "r":
+        return local_symbols(order, m)
+    name = quantity_name(key)
+    return sp.Matrix([sp.Symbol(f"{name}{k}", real=True) for k in range(m)])
+
+
+def term_locals(term: "EnergyTerm", m: int) -> sp.Matrix:
+    """The local quantities u of a term, in its order (``EnergyTerm.local_vector`` for any field)."""
+    return sp.Matrix.vstack(*[quantity_symbols(d, m) for d in term.derivatives])
+
 
 @dataclass
 class EnergyTerm:
@@ -79,16 +110,34 @@ def _dot(a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
 
 
 def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None,
-                rhoA: sp.Symbol | None = None, axial_order: int = 5, bending_order: int = 3) -> EnergyModel:
+                rhoA: sp.Symbol | None = None, axial_order: int = 5, bending_order: int = 3,
+                strain: str = "green", curvature: str = "paper") -> EnergyModel:
     """The paper's beam/cable energy (eq. 31–33): U = ½∫EA (ε − ε0)² dx + ½∫EI (κ − κ0)² dx.
 
     ε = ½(r'·r' − 1) (Green strain of the centre line); κ = |r' × r''| / |r'|³ — signed
     e3·(r'×r'')/|r'|³ in the plane (m = 2), written through κ² = |r'×r''|²/|r'|⁶ in
     space (m = 3). The default quadrature integrates ε² exactly for cubic elements (5 points) and the
     linearised bending term exactly (3 points ≥ the 2 that s''s''ᵀ needs).
+
+    Options (the defaults are the paper's formulation above):
+
+    - ``strain="stretch"``: ε = |r'| − 1 (the engineering strain of the stretch, as Exudyn's
+      ANCFCable2D / ANCFCable);
+    - ``curvature="material"``: the material measure κ = e3·(r'×r'')/|r'|² (m = 2; Gerstmayr &
+      Irschik 2008, Exudyn's ANCFCable2D), or κ = |r'×r''|/|r'|² written through
+      κ² = |r'×r''|²/|r'|⁴ (m = 3, a magnitude-type term like the paper's; for a straight reference it
+      equals Exudyn's ANCFCable vector form ½EI|r'×r''|²/|r'|⁴, for a curved one it differs).
+
+    Both options leave the linearisation at a straight reference unchanged (K_FEM, K_axial), so
+    small deflections and frequencies are the same; they differ at finite strain (O(ε) in the
+    axial force, O(ε κ) in the bending moment).
     """
     if m not in (2, 3):
         raise ValueError(f"beam energy needs m = 2 or 3, got {m}")
+    if strain not in ("green", "stretch"):
+        raise ValueError(f"beam energy: strain must be 'green' or 'stretch', got {strain!r}")
+    if curvature not in ("paper", "material"):
+        raise ValueError(f"beam energy: curvature must be 'paper' or 'material', got {curvature!r}")
     EA = EA or sp.Symbol("EA", positive=True)
     EI = EI or sp.Symbol("EI", positive=True)
     rhoA = rhoA or sp.Symbol("rhoA", positive=True)
@@ -97,6 +146,13 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
     axial = EnergyTerm("axial", [(1,)], [eps], ["ε"], sp.Matrix([[EA]]), "quadratic", axial_order,
                        {"measure": r"\varepsilon = \tfrac12\left(\mathbf r'\cdot\mathbf r' - 1\right)",
                         "W": r"W_\varepsilon = \tfrac12 EA\,(\varepsilon-\varepsilon_0)^2"})
+    if strain == "stretch":
+        axial = EnergyTerm("axial", [(1,)], [sp.sqrt(_dot(rp, rp)) - 1], ["ε"], sp.Matrix([[EA]]), "quadratic",
+                           axial_order,
+                           {"measure": r"\varepsilon = |\mathbf r'| - 1",
+                            "W": r"W_\varepsilon = \tfrac12 EA\,(\varepsilon-\varepsilon_0)^2"})
+    if curvature == "material":
+        return _beam_energy_material(m, EA, EI, rhoA, rp, rpp, axial, strain, bending_order)
     if m == 2:
         kappa = (rp[0] * rpp[1] - rp[1] * rpp[0]) / _dot(rp, rp) ** sp.Rational(3, 2)
         bending = EnergyTerm("bending", [(1,), (2,)], [kappa], ["κ"], sp.Matrix([[EI]]), "quadratic", bending_order,
@@ -109,6 +165,13 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
         bending = EnergyTerm("bending", [(1,), (2,)], [kappa2], ["κ²"], sp.Matrix([[EI]]), "magnitude", bending_order,
                              {"measure": r"\kappa^2 = \frac{|\mathbf r'\times\mathbf r''|^2}{|\mathbf r'|^6}",
                               "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"})
+    if strain == "stretch":
+        return EnergyModel(
+            name=f"beam{m}d_stretch_curvature",
+            description=("planar beam: axial strain ε = |r'| − 1, signed curvature κ = e3·(r'×r'')/|r'|³" if m == 2 else
+                         "spatial cable: axial strain ε = |r'| − 1, curvature κ = |r'×r''|/|r'|³ (no torsion)"),
+            m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI),
+            notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.")
     return EnergyModel(
         name=f"beam{m}d_green_curvature",
         description=("planar beam: Green axial strain ε = ½(r'·r' − 1), signed curvature κ = e3·(r'×r'')/|r'|³"
@@ -116,6 +179,35 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
                      "spatial cable: Green axial strain ε = ½(r'·r' − 1), curvature κ = |r'×r''|/|r'|³ (no torsion)"),
         m=m, terms=[axial, bending], material=[EA, EI], density=rhoA,
         linear_stiffness={"K_FEM": (EI, [[(1, (2,))]], sp.Matrix([[1]])), "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))},
+        notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.",
+    )
+
+
+def _beam_linear(EA: sp.Expr, EI: sp.Expr) -> dict:
+    """The conventional beam matrices (the same for every beam formulation: they agree to first order)."""
+    return {"K_FEM": (EI, [[(1, (2,))]], sp.Matrix([[1]])), "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))}
+
+
+def _beam_energy_material(m: int, EA, EI, rhoA, rp: sp.Matrix, rpp: sp.Matrix, axial: EnergyTerm, strain: str,
+                          bending_order: int) -> EnergyModel:
+    """beam_energy(..., curvature="material"): κ = e3·(r'×r'')/|r'|² (m = 2), |r'×r''|/|r'|² (m = 3)."""
+    if m == 2:
+        kappa = (rp[0] * rpp[1] - rp[1] * rpp[0]) / _dot(rp, rp)
+        bending = EnergyTerm("bending", [(1,), (2,)], [kappa], ["κ"], sp.Matrix([[EI]]), "quadratic", bending_order,
+                             {"measure": r"\kappa = \frac{\mathbf e_3\cdot(\mathbf r'\times\mathbf r'')}{|\mathbf r'|^2}",
+                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2"})
+    else:
+        c = rp.cross(rpp)  # |r'×r''|² as a sum of squares, as in the paper's spatial term
+        kappa2 = _dot(c, c) / _dot(rp, rp) ** 2
+        bending = EnergyTerm("bending", [(1,), (2,)], [kappa2], ["κ²"], sp.Matrix([[EI]]), "magnitude", bending_order,
+                             {"measure": r"\kappa^2 = \frac{|\mathbf r'\times\mathbf r''|^2}{|\mathbf r'|^4}",
+                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"})
+    eps_text = "axial strain ε = |r'| − 1" if strain == "stretch" else "Green axial strain ε = ½(r'·r' − 1)"
+    return EnergyModel(
+        name=f"beam{m}d_{strain}_material",
+        description=(f"planar beam: {eps_text}, material curvature κ = e3·(r'×r'')/|r'|² (Gerstmayr–Irschik)" if m == 2 else
+                     f"spatial cable: {eps_text}, material curvature κ = |r'×r''|/|r'|² (no torsion)"),
+        m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI),
         notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.",
     )
 
@@ -240,4 +332,72 @@ def plate_energy(E: sp.Symbol | None = None, nu: sp.Symbol | None = None, h: sp.
         notes="Strains and curvatures relative to the stress-free reference (ε − ε0, κ − κ0). Parameters E, nu, h; "
               "rhoh = ρh is the mass per unit area. K_FEM is the conventional bending stiffness; K_uu, K_uv, K_vv "
               "are the blocks of the conventional membrane stiffness of the in-plane fields (u, v).",
+    )
+
+
+
+def shear_beam_energy(m: int = 2, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None,
+                      kGA: sp.Symbol | None = None, rhoA: sp.Symbol | None = None, axial_order: int = 3,
+                      bending_order: int = 3) -> EnergyModel:
+    """Planar shear-deformable beam with a cross-section director (Reissner's geometrically exact beam):
+    U = ½∫EA (ε − ε0)² dx + ½∫κGA (γ − γ0)² dx + ½∫EI (κ − κ0)² dx.
+
+    Two interpolated vector fields (``Prototype.fields``): the centre line r = (N ⊗ I) q and the
+    director d = (M ⊗ I) q. d is the normal of the cross-section: d = (cos ψ, sin ψ) for a cross-section
+    rotated by ψ, d = r'/|r'| when there is no shear. Only its direction d̂ = d/|d| enters the strains
+    (|d| is not a strain; it is not free either, since the nodal d also weights the centre-line
+    interpolation, like the slope r' of the Hermite beam):
+
+    - axial ε = r'·d̂ − 1 (stretch of the centre line along the cross-section normal);
+    - shear γ = e3·(d̂ × r') = r'·(e3 × d̂) (component of r' in the plane of the cross-section;
+      = |r'| sin(angle between d̂ and r'));
+    - bending κ = e3·(d × d')/|d|² (= ψ', the rate of rotation of the cross-section).
+
+    All three are invariant under rigid motions (dot and cross products of r', d, d'). At the straight
+    reference r' = d = e1 they linearise to δε = δr'_x, δγ = δr'_y − δd_y, δκ = δd'_y, so the
+    transverse stiffness is the Timoshenko one, K_FEM = ∫ EI M'M'ᵀ + κGA (N' − M)(N' − M)ᵀ dx (exact
+    Timoshenko for the Narayanaswami–Adelman functions), and the axial block is EA ∫ N'N'ᵀ dx.
+
+    Terms and default quadrature (Gauss–Legendre points): ``axial_shear`` (ε, γ; D = diag(EA, κGA)) with
+    ``axial_order = 3`` — its linearisation EA N'N'ᵀ has degree 4 and needs 3, κGA (N' − M)(N' − M)ᵀ is
+    constant for the NA functions; ``bending`` (κ; EI) with ``bending_order = 3`` — EI M'M'ᵀ has
+    degree 2 and needs 2. So the linearisation at the straight reference is integrated exactly; the
+    nonlinear integrands are rational (through |d|) and no rule is exact for them (measured on a
+    large-deflection cantilever of 8 elements: 4 or 5 points move the tip by ≈ 1e-6 relative to the
+    3-point result, far below the discretisation error of 6e-4; 3 points are ≈ 20 % faster).
+    Parameters: EA, EI, kGA = κGA (the shear stiffness), rhoA (mass per length; the mass is the
+    prototype's consistent mass of w, ρA ∫ N Nᵀ, with no rotary inertia of the cross-section).
+    """
+    if m != 2:
+        raise ValueError(f"shear beam energy is planar (m = 2), got m = {m}")
+    EA = EA or sp.Symbol("EA", positive=True)
+    EI = EI or sp.Symbol("EI", positive=True)
+    kGA = kGA or sp.Symbol("kGA", positive=True)
+    rhoA = rhoA or sp.Symbol("rhoA", positive=True)
+    D0, D1 = ("d", 0), ("d", 1)
+    rp, d, dp = local_symbols((1,), m), quantity_symbols(D0, m), quantity_symbols(D1, m)
+    dd = _dot(d, d)
+    nd = sp.sqrt(dd)
+    eps = _dot(rp, d) / nd - 1
+    gam = (d[0] * rp[1] - d[1] * rp[0]) / nd
+    kap = (d[0] * dp[1] - d[1] * dp[0]) / dd
+    axial_shear = EnergyTerm(
+        "axial_shear", [(1,), D0], [eps, gam], ["ε", "γ"], sp.diag(EA, kGA), "quadratic", axial_order,
+        {"measure": r"\varepsilon = \mathbf r'\cdot\hat{\mathbf d} - 1,\quad "
+                    r"\gamma = \mathbf e_3\cdot(\hat{\mathbf d}\times\mathbf r'),\quad \hat{\mathbf d} = \mathbf d/|\mathbf d|",
+         "W": r"W_{\varepsilon\gamma} = \tfrac12 EA\,(\varepsilon-\varepsilon_0)^2 + \tfrac12 \kappa GA\,(\gamma-\gamma_0)^2"})
+    bending = EnergyTerm(
+        "bending", [D0, D1], [kap], ["κ"], sp.Matrix([[EI]]), "quadratic", bending_order,
+        {"measure": r"\kappa = \frac{\mathbf e_3\cdot(\mathbf d\times\mathbf d')}{|\mathbf d|^2}",
+         "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2"})
+    return EnergyModel(
+        name="beam2d_reissner_director",
+        description="planar shear beam with a cross-section director d (Reissner): axial ε = r'·d̂ − 1, "
+                    "shear γ = e3·(d̂×r'), bending κ = e3·(d×d')/|d|², d̂ = d/|d|",
+        m=m, terms=[axial_shear, bending], material=[EA, EI, kGA], density=rhoA,
+        linear_stiffness={"K_FEM": (sp.Integer(1), [[(1, D1)], [(1, (1,)), (-1, D0)]], sp.diag(EI, kGA)),
+                          "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))},
+        notes="Strains relative to the stress-free reference (ε − ε0, γ − γ0, κ − κ0). K_FEM is the Timoshenko "
+              "stiffness ∫ EI ψ'² + κGA (w' − ψ)² of the prototype's w and ψ fields; the mass is ρA ∫ N Nᵀ (no "
+              "rotary inertia).",
     )

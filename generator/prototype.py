@@ -60,7 +60,20 @@ DOF_KINDS: dict[str, tuple[tuple[int, ...] | None, str, str]] = {
     "w_yy": ((0, 2), "r_yy", "second derivative ∂²/∂y²"),
     "w_xy": ((1, 1), "r_xy", "mixed derivative ∂²/∂x∂y"),
     "w_n": (None, "r_n", "normal slope ∂/∂n"),
+    # The value of the prototype's second field ψ (``Prototype.fields["psi"]``), not a derivative of w.
+    # The order given here is what ψ equals on a shear-free state (ψ = ∂w/∂x), which is how rigid
+    # motions and the straight reference act on it (its ANCF vector, the director d, is r_x there).
+    "psi": ((1, 0), "d", "cross-section rotation ψ (= ∂w/∂x without shear)"),
 }
+
+# Prototype fields besides w: field name → (ANCF vector field, description). An element with such a
+# field interpolates a second vector field with that field's shape functions, e.g. the director
+# d = (M ⊗ I) q next to r = (N ⊗ I) q of the Narayanaswami–Adelman beam.
+FIELDS: dict[str, tuple[str, str]] = {
+    "psi": ("d", "cross-section rotation ψ → cross-section director d"),
+}
+# DOF kinds that are the nodal value of such a field (the Kronecker property is checked on that field).
+DOF_FIELD: dict[str, str] = {"psi": "psi"}
 
 
 class PrototypeError(ValueError):
@@ -109,6 +122,9 @@ class Prototype:
     # Declared complete polynomial degree of span(s) (cubic Hermite: 3); ``ancfgen check`` verifies
     # it. Metadata only: not part of the canonical text, so it does not change generated files.
     completeness: int | None = None
+    # Further interpolated fields (a key of FIELDS → one shape function per DOF), e.g. the rotation
+    # ψ = Σ M_i u_i of a shear beam; each becomes an ANCF vector field (ψ → d). Empty for w-only elements.
+    fields: dict[str, list[sp.Expr]] = field(default_factory=dict)
 
     @property
     def n(self) -> int:
@@ -116,6 +132,25 @@ class Prototype:
 
     def dofs_of_node(self, node: int) -> list[Dof]:
         return [d for d in self.dofs if d.node == node]
+
+    def vector_functions(self, vector: str = "r") -> list:
+        """The shape functions of an ANCF vector field: r → ``shape_functions`` (of w), d → ``fields["psi"]``."""
+        if vector == "r":
+            return list(self.shape_functions)
+        for f, (v, _) in FIELDS.items():
+            if v == vector and f in self.fields:
+                return list(self.fields[f])
+        raise PrototypeError(f"prototype {self.name} has no field for the ANCF vector {vector!r} "
+                             f"(its fields: w → r{''.join(f', {f} → {FIELDS[f][0]}' for f in self.fields)})")
+
+    def interpolation_value(self, j: int, i: int) -> sp.Expr:
+        """φ_j of basis function i: DOF j applied to the i-th shape function of the field it belongs to
+        (w for slopes and values of w, ``fields[f]`` for the nodal value of a field f)."""
+        d = self.dofs[j]
+        point = self.nodes[d.node]
+        if d.kind in DOF_FIELD:
+            return self.domain.evaluate(sp.sympify(self.fields[DOF_FIELD[d.kind]][i]), point)
+        return d.apply(sp.sympify(self.shape_functions[i]), self.domain, point)
 
     def validate(self) -> "Prototype":
         """Check names, counts, symbols and the Kronecker property φ_j(s_i) = δ_ij."""
@@ -233,16 +268,43 @@ class Prototype:
             if not self.domain.is_admissible(s):
                 raise PrototypeError(
                     f"prototype {self.name}: shape function s{i + 1} = {s} is not {self.domain.admissible_description}")
+        if not isinstance(self.fields, dict):
+            raise PrototypeError(f"prototype {self.name}: fields must be a dict field name → shape functions")
+        for fname, fs in self.fields.items():
+            if fname not in FIELDS:
+                raise PrototypeError(f"prototype {self.name}: unknown field {fname!r}; fields besides w are "
+                                     f"{sorted(FIELDS)}")
+            if not isinstance(fs, (list, tuple)) or len(fs) != len(self.dofs):
+                raise PrototypeError(f"prototype {self.name}: field {fname} needs one shape function per DOF "
+                                     f"({len(self.dofs)})")
+            for i, f in enumerate(fs):
+                try:
+                    f = sp.sympify(f)
+                except (sp.SympifyError, TypeError) as exc:
+                    raise PrototypeError(f"prototype {self.name}: field {fname} shape function {i + 1} = {f!r} is "
+                                         f"not a sympy expression: {exc}") from exc
+                unknown = f.free_symbols - allowed
+                if unknown:
+                    raise PrototypeError(f"prototype {self.name}: field {fname} shape function {i + 1} uses undefined "
+                                         f"symbols {sorted(map(str, unknown))}" + _same_name_hint(unknown, allowed))
+                if not self.domain.is_admissible(f):
+                    raise PrototypeError(f"prototype {self.name}: field {fname} shape function {i + 1} = {f} is not "
+                                         f"{self.domain.admissible_description}")
         for j, d in enumerate(self.dofs):
-            point = self.nodes[d.node]
-            for i, s in enumerate(self.shape_functions):
-                val = sp.simplify(d.apply(sp.sympify(s), self.domain, point) - (1 if i == j else 0))
+            if d.kind in DOF_FIELD and DOF_FIELD[d.kind] not in self.fields:
+                raise PrototypeError(f"prototype {self.name}: DOF {j} ({d.kind}) is the value of the field "
+                                     f"{DOF_FIELD[d.kind]!r}, which the prototype does not define (Prototype.fields)"
+                                     f"{_at(j)}")
+        for j, d in enumerate(self.dofs):
+            of = f"fields[{DOF_FIELD[d.kind]!r}]" if d.kind in DOF_FIELD else "shape_functions"
+            for i in range(len(self.shape_functions)):
+                val = sp.simplify(self.interpolation_value(j, i) - (1 if i == j else 0))
                 if val != 0:
                     raise PrototypeError(
                         f"prototype {self.name}: shape functions do not interpolate their DOFs: "
                         f"DOF {j + 1} ({d.kind} at node {d.node + 1}) applied to s{i + 1} gives "
                         f"{sp.simplify(val + (1 if i == j else 0))}, expected {1 if i == j else 0} "
-                        f"(dofs[{j}] applied to shape_functions[{i}])")
+                        f"(dofs[{j}] applied to {of}[{i}])")
         return self
 
     def canonical(self) -> str:
@@ -253,6 +315,8 @@ class Prototype:
         parts += [f"dof {d.node} {d.kind} {sp.srepr(d.normal) if d.normal else ''}" for d in self.dofs]
         parts += [f"s{i}: {sp.srepr(sp.expand(sp.sympify(s)))}" for i, s in enumerate(self.shape_functions)]
         parts += [f"param {k}={v!r}" for k, v in sorted(self.parameters.items())]
+        parts += [f"field {f} s{i}: {sp.srepr(sp.expand(sp.sympify(e)))}" for f, fs in sorted(self.fields.items())
+                  for i, e in enumerate(fs)]
         return "\n".join(parts)
 
     def hash(self) -> str:

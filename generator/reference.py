@@ -33,7 +33,7 @@ def _lambdify(args, expr):
 class _Term:
     """One energy term: lambdified density, derivatives, measures and tables."""
 
-    def __init__(self, t: DerivedTerm, params: list[sp.Symbol], offset: int):
+    def __init__(self, t: DerivedTerm, params: list[sp.Symbol], offset: int, resolve=None):
         self.name = t.term.name
         self.kind = t.term.kind
         self.nqp = len(t.quadrature)
@@ -50,8 +50,9 @@ class _Term:
             measures = list(t.term.measures)
         self.e = _lambdify([u, par], measures)
         ds = t.term.derivatives
-        self.tables = _lambdify([par], [[list(tab[d]) for d in ds] for tab in t.tables])  # [qp][d][i]
-        self.weights = _lambdify([par], [qp.weight for qp in t.quadrature])
+        res = resolve or (lambda e: e)  # a domain's named constants → expressions in the parameters
+        self.tables = _lambdify([par], [[[res(v) for v in tab[d]] for d in ds] for tab in t.tables])  # [qp][d][i]
+        self.weights = _lambdify([par], [res(qp.weight) for qp in t.quadrature])
 
     def density(self, u, e0p, par):
         """W, ∂W/∂u, ∂²W/∂u² at one quadrature point (e0p: this point's reference measures)."""
@@ -74,12 +75,15 @@ class ReferenceElement:
         self.params = [p.name for p in deriv.params]
         self.terms: list[_Term] = []
         offset = 0
+        # Triangle: tables, weights, M and Q use named constants (b_i, Δ, …), resolved here
+        resolve = getattr(deriv.spec.prototype.domain, "resolve", None)
+        res = resolve or (lambda e: e)
         for t in deriv.terms:
-            self.terms.append(_Term(t, deriv.params, offset))
+            self.terms.append(_Term(t, deriv.params, offset, resolve))
             offset += len(t.quadrature) * t.nmeas
         self.n_measures = offset
-        self._M = _lambdify([deriv.params], deriv.M_FEM)
-        self._load = _lambdify([deriv.params], list(deriv.load_shape))
+        self._M = _lambdify([deriv.params], res(deriv.M_FEM))
+        self._load = _lambdify([deriv.params], [res(v) for v in deriv.load_shape])
 
     @classmethod
     def from_spec(cls, spec) -> "ReferenceElement":

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .energy import COMPONENTS, EnergyModel, EnergyTerm, local_symbols
+from .energy import COMPONENTS, EnergyModel, EnergyTerm, quantity_symbols, split_quantity
 from .prototype import IDENTIFIER, Prototype, PrototypeError, check_comment_text
 
 
@@ -65,7 +65,7 @@ class ElementSpec:
             if not 1 <= o <= 20:
                 raise PrototypeError(f"element {self.name}: quadrature order {o} for term {t.name} is out of range 1..20")
             for d in t.derivatives:
-                if len(d) != self.prototype.domain.dim:
+                if len(split_quantity(d)[1]) != self.prototype.domain.dim:
                     raise PrototypeError(f"element {self.name}: energy term {t.name} needs derivative {d}, "
                                          f"which does not fit the {self.prototype.domain.dim}D domain of {self.prototype.name}")
         if self.m < self.prototype.domain.dim + 1:
@@ -85,11 +85,13 @@ class ElementSpec:
             # Both texts are copied into C comments of the generated source.
             check_comment_text(f"element {self.name}: domain description", dom.canonical())
             check_comment_text(f"element {self.name}: quadrature description", dom.describe_quadrature(o))
-            allowed = set(dom.geometry)
+            allowed = set(dom.geometry) | set(getattr(dom, "internal_symbols", ()))
             for qp in qps:
                 syms = set().union(sp.sympify(qp.weight).free_symbols,
                                    *(sp.sympify(v).free_symbols for v in qp.point.values()))
-                if set(qp.point) != set(dom.coordinates) or syms - allowed:
+                # points in the material coordinates, or in the domain's own (Triangle: area coordinates)
+                keys_ok = set(qp.point) in (set(dom.coordinates), set(getattr(dom, "local_coordinates", ())))
+                if not keys_ok or syms - allowed:
                     raise PrototypeError(f"element {self.name}: the order-{o} quadrature of domain {dom.canonical()} "
                                          "must give points in the material coordinates and weights in the geometry "
                                          f"parameters only (term {t.name})")
@@ -136,13 +138,17 @@ class AncfElement:
         s = sp.Matrix([self.spec.prototype.shape_functions])
         return sp.kronecker_product(s, sp.eye(self.m))
 
+    def field_S(self, vector: str) -> sp.Matrix:
+        """The interpolation of another ANCF vector field, e.g. d = (M ⊗ I_m) q (``Prototype.fields``)."""
+        return sp.kronecker_product(sp.Matrix([self.spec.prototype.vector_functions(vector)]), sp.eye(self.m))
+
     def q_symbols(self) -> sp.Matrix:
         return sp.Matrix([sp.Symbol(f"q{c.index}", real=True) for c in self.coordinates])
 
 
 # Names of sympy symbols the generator itself creates (derive.py, emit.py, optimize.py): a kernel
 # parameter with one of these names would be the same sympy symbol and be substituted by mistake.
-INTERNAL_NAME = re.compile(r"\A(?:r[xy]*\d+|e0_\w+|xi\d+|E2|ratio3?|G\d+|HH\d+_\d+|Wqp|t[a-z]\d+)\Z")
+INTERNAL_NAME = re.compile(r"\A(?:r[xy]*\d+|d[xy]*\d+|e0_\w+|xi\d+|E2|ratio3?|G\d+|HH\d+_\d+|Wqp|t[a-z]\d+)\Z")
 
 
 def _kernel_symbols(spec: ElementSpec) -> list[sp.Symbol]:
@@ -179,7 +185,7 @@ def _validate_energy(spec: ElementSpec) -> None:
                                  f"{role}); kernel parameters need distinct names")
         if sym.name in reserved or INTERNAL_NAME.match(sym.name):
             raise PrototypeError(f"element {name}: {role} parameter {sym.name!r} has the name of a coordinate or of a "
-                                 "symbol the generator uses itself (x, y, xi0, rx0, rxx1, e0_<term>_<k>, E2, ratio, "
+                                 "symbol the generator uses itself (x, y, xi0, rx0, rxx1, d0, dx1, e0_<term>_<k>, E2, ratio, "
                                  "G<k>, HH<i>_<j>, Wqp, t<letter><k>); rename it")
         seen[sym.name] = role
     param_set = set(params)
@@ -195,9 +201,13 @@ def _validate_energy(spec: ElementSpec) -> None:
         where = f"element {name}: energy term {t.name}"
         if t.kind not in ("quadratic", "magnitude"):
             raise PrototypeError(f"{where}: kind {t.kind!r} must be 'quadratic' or 'magnitude'")
-        if not t.derivatives or not all(isinstance(d, tuple) and all(isinstance(k, int) and k >= 0 for k in d)
+        if not t.derivatives or not all(isinstance(d, tuple) and all(isinstance(k, int) and k >= 0
+                                                                     for k in split_quantity(d)[1])
                                         for d in t.derivatives):
-            raise PrototypeError(f"{where}: derivatives must be a non-empty list of derivative orders, e.g. [(1,), (2,)]")
+            raise PrototypeError(f"{where}: derivatives must be a non-empty list of derivative orders, e.g. [(1,), (2,)] "
+                                 "(or (vector, order) for another ANCF vector field, e.g. ('d', 1))")
+        for d in t.derivatives:
+            _check_vector(proto, split_quantity(d)[0], f"{where}: local quantity {d}")
         if len(set(t.derivatives)) != len(t.derivatives):
             raise PrototypeError(f"{where}: derivative orders listed twice: {t.derivatives}")
         nmeas = len(t.measures)
@@ -225,7 +235,7 @@ def _validate_energy(spec: ElementSpec) -> None:
             raise PrototypeError(f"{where}: stiffness uses undefined symbols {sorted(map(str, unknown))}; "
                                  f"kernel parameters are {[s.name for s in params]} (list them in material)")
         for d in t.derivatives:
-            if len(d) != dom.dim:
+            if len(split_quantity(d)[1]) != dom.dim:
                 raise PrototypeError(f"{where} needs derivative {d}, which does not fit the {dom.dim}D domain "
                                      f"of {proto.name}")
     for kname, entry in energy.linear_stiffness.items():
@@ -238,28 +248,61 @@ def _validate_energy(spec: ElementSpec) -> None:
                                  f"{sorted(map(str, unknown))}; kernel parameters are {[s.name for s in params]}")
         for row in rows:
             for _, order in row:
-                if len(order) != dom.dim:
+                _check_vector(proto, split_quantity(order)[0], f"element {name}: linear stiffness {kname}")
+                if len(split_quantity(order)[1]) != dom.dim:
                     raise PrototypeError(f"element {name}: linear stiffness {kname} uses derivative {order}, which "
                                          f"does not fit the {dom.dim}D domain")
     # After the generator parameters are fixed, the shape functions may use only the coordinates and
     # the geometry parameters: anything else would reach the C source as a bare, undeclared name.
-    allowed = set(dom.coordinates) | set(dom.geometry)
+    # A domain's internal symbols (Triangle: area coordinates, named geometry constants) are eliminated
+    # by the domain itself (evaluate, integrate, to_material) before anything reaches C.
+    allowed = set(dom.coordinates) | set(dom.geometry) | set(getattr(dom, "internal_symbols", ()))
     for i, f in enumerate(_shape_values(proto)):
         unknown = f.free_symbols - allowed
         if unknown:
             raise PrototypeError(f"element {name}: shape function s{i + 1} of {proto.name} uses {sorted(map(str, unknown))}, "
                                  "which are not kernel parameters (only the domain geometry "
                                  f"{[str(g) for g in dom.geometry]} is); give them values in Prototype.parameters")
+    for fname, fs in sorted(_field_values(proto).items()):  # further fields (Prototype.fields), the same rule
+        for i, f in enumerate(fs):
+            unknown = f.free_symbols - allowed
+            if unknown:
+                raise PrototypeError(f"element {name}: field {fname} shape function {i + 1} of {proto.name} uses "
+                                     f"{sorted(map(str, unknown))}, which are not kernel parameters; give them values "
+                                     "in Prototype.parameters")
+
+
+def _check_vector(proto: Prototype, vector: str, where: str) -> None:
+    """A local quantity of an ANCF vector field other than r needs the prototype field behind it."""
+    if vector != "r":
+        try:
+            proto.vector_functions(vector)
+        except PrototypeError as exc:
+            raise PrototypeError(f"{where}: {exc}") from exc
 
 
 def _term_locals(t: EnergyTerm, m: int) -> list[sp.Symbol]:
-    return [s for d in t.derivatives for s in local_symbols(d, m)]
+    return [s for d in t.derivatives for s in quantity_symbols(d, m)]
+
+
+def _parameter_values(proto: Prototype) -> dict:
+    """Generator parameters as exact numbers: an int as itself, a float as the rational of its shortest
+    decimal representation (0.5 → 1/2, 0.3 → 3/10), so that symbolic checks on the substituted shape
+    functions (Kronecker, completeness) stay exact and the C tables are rounded once, at emission."""
+    return {sp.Symbol(k): sp.Integer(v) if isinstance(v, int) else sp.Rational(repr(float(v)))
+            for k, v in proto.parameters.items()}
 
 
 def _shape_values(proto: Prototype) -> list[sp.Expr]:
     """Shape functions with the generator parameters replaced by their values."""
-    subs = {sp.Symbol(k): sp.Integer(v) if isinstance(v, int) else sp.Float(v) for k, v in proto.parameters.items()}
+    subs = _parameter_values(proto)
     return [sp.sympify(f).xreplace(subs) if subs else sp.sympify(f) for f in proto.shape_functions]
+
+
+def _field_values(proto: Prototype) -> dict[str, list[sp.Expr]]:
+    """The further fields' shape functions (``Prototype.fields``) with the generator parameters replaced."""
+    subs = _parameter_values(proto)
+    return {f: [sp.sympify(e).xreplace(subs) if subs else sp.sympify(e) for e in fs] for f, fs in proto.fields.items()}
 
 
 def _with_latex_defaults(spec: ElementSpec) -> ElementSpec:
@@ -287,10 +330,13 @@ def transform(spec: ElementSpec) -> AncfElement:
     shape functions with their values substituted (nothing changes for a prototype without any)."""
     spec.validate()
     spec = _with_latex_defaults(spec)
+    functions = list(spec.prototype.shape_functions) + [f for fs in spec.prototype.fields.values() for f in fs]
     if spec.prototype.parameters and any(sp.Symbol(k) in sp.sympify(f).free_symbols
-                                         for k in spec.prototype.parameters for f in spec.prototype.shape_functions):
+                                         for k in spec.prototype.parameters for f in functions):
         import dataclasses
         proto = dataclasses.replace(spec.prototype, shape_functions=_shape_values(spec.prototype))
+        if spec.prototype.fields:
+            proto = dataclasses.replace(proto, fields=_field_values(spec.prototype))
         spec = dataclasses.replace(spec, prototype=proto)
     m = spec.m
     coords = []

@@ -24,7 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import ConvergenceError
+from .errors import ConvergenceError, SingularModelError
 
 log = logging.getLogger("ancfgen")
 
@@ -188,7 +188,13 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
                 if need_K:
                     data = Kdata * (1 - af)
                     data += c_m * system.M_data
-                    fact = system.pattern.factor(data)
+                    try:
+                        fact = system.pattern.factor(data)
+                    except SingularModelError:
+                        if it == 1:  # singular at the predictor: the model itself is under-constrained
+                            raise
+                        fact = None  # a diverging iterate: fail the iteration, the step is reduced
+                        break
                     fact_h = hs
                     facts += 1
                 dx = fact.solve(-R)

@@ -1,7 +1,8 @@
 """Mesh helpers: beams along a straight line or a circular arc, in 2D and 3D.
 
 Nodes get the exact reference geometry: r on the line/arc and the slope r_x = unit tangent
-(|r'| = 1, so x is the arc length and L the element's arc length).
+(|r'| = 1, so x is the arc length and L the element's arc length); r_xx (C² beams) is the
+reference curvature vector and d (shear beams) the unit tangent.
 """
 from __future__ import annotations
 
@@ -29,18 +30,27 @@ class BeamMesh:
 
 
 def _extra_vectors(model: Model, element, curvature_vector) -> dict:
-    """Reference values of node vectors beyond r and r_x that the element needs (C² beams carry
-    r_xx, which is the curvature vector κ n of the reference centre line)."""
+    """Reference values of node vectors beyond r and r_x that the element needs, as functions of
+    (r, t): C² beams carry r_xx, the curvature vector κ n of the reference centre line; shear beams
+    carry the cross-section director d, the unit tangent of the stress-free reference."""
     from .element import Element, load_element
     el = element if isinstance(element, Element) else load_element(element)
     out = {}
     for v in sorted({v for nd in el.node_dofs for v in nd} - {"r", "r_x"}):
         if v == "r_xx":
-            out[v] = curvature_vector
+            out[v] = lambda r, t: curvature_vector(r)
+        elif v == "d":
+            out[v] = lambda r, t: t
         else:
             raise ModelError(f"the beam mesh helpers cannot set the node vector {v!r} of {el.name}; "
                              "build the nodes with Model.add_node and the elements with Model.add_elements")
     return out
+
+
+def element_vectors(element) -> set[str]:
+    from .element import Element, load_element
+    el = element if isinstance(element, Element) else load_element(element)
+    return {v for nd in el.node_dofs for v in nd}
 
 
 def _check_n(n: int) -> None:
@@ -56,9 +66,14 @@ def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Se
     if not np.isfinite(length) or length <= 0:
         raise ModelError(f"beam from {list(a)} to {list(b)} has zero or non-finite length")
     t = (b - a) / length
-    extra = _extra_vectors(model, element, lambda r: np.zeros(model.m))
-    nodes = [model.add_node(r=a + (b - a) * k / n, r_x=t, **{v: f(None) for v, f in extra.items()})
-             for k in range(n + 1)]
+    extra = _extra_vectors(model, element, lambda r: np.zeros(model.m))  # straight: r'' = 0
+    nodes = []
+    for k in range(n + 1):
+        r = a + (b - a) * k / n
+        vecs = {v: f(r, t) for v, f in extra.items()}
+        if "r_x" in element_vectors(element):
+            vecs["r_x"] = t
+        nodes.append(model.add_node(r=r, **vecs))
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
     return BeamMesh(nodes, model.add_elements(element, conn, L=length / n, **section))
 
@@ -91,7 +106,10 @@ def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius:
         phi = angle0 + (angle1 - angle0) * j / n
         r = c + radius * (np.cos(phi) * e1 + np.sin(phi) * e2)
         t = sgn * (-np.sin(phi) * e1 + np.cos(phi) * e2)
-        nodes.append(model.add_node(r=r, r_x=t, **{v: f(r) for v, f in extra.items()}))
+        vecs = {v: f(r, t) for v, f in extra.items()}
+        if "r_x" in element_vectors(element):
+            vecs["r_x"] = t
+        nodes.append(model.add_node(r=r, **vecs))
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
     L = radius * abs(angle1 - angle0) / n
     return BeamMesh(nodes, model.add_elements(element, conn, L=L, **section))

@@ -655,8 +655,10 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             }
             if (need_K) {
                 const int st = st_fact;
-                if (st == ANC_SINGULAR) { D->fail_t = t; D->fail_h = hs; return ANC_SINGULAR; }
-                if (st == ANC_NONFINITE) { nonfinite = 1; break; }
+                /* A singular matrix at the first iterate is the model's (under-constrained); later it
+                 * is a diverging iterate: fail the iteration so that the step is reduced. */
+                if (st == ANC_SINGULAR && it == 1) { D->fail_t = t; D->fail_h = hs; return ANC_SINGULAR; }
+                if (st == ANC_SINGULAR || st == ANC_NONFINITE) { nonfinite = 1; break; }
                 S->fact_valid = 1;
                 S->fact_h = hs;
                 D->facts++;
