@@ -40,6 +40,19 @@ def generalized_alpha(rho_inf: float) -> tuple[float, float, float, float]:
     return am, af, gamma, beta
 
 
+def scheme_parameters(t_end: float, h: float, scheme: str, rho_inf: float, newton: str):
+    """Checked run settings → (α_m, α_f, γ, β); shared by the Python and the native engine."""
+    if not (np.isfinite(h) and h > 0 and np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"time step h = {h} and end time t_end = {t_end} must be positive and finite")
+    if newton not in ("full", "modified"):
+        raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
+    if scheme == "newmark":
+        return 0.0, 0.0, 0.5, 0.25
+    if scheme == "generalized-alpha":
+        return generalized_alpha(rho_inf)
+    raise ValueError(f"scheme {scheme!r}: use 'generalized-alpha' or 'newmark'")
+
+
 @dataclass
 class State:
     t: float
@@ -119,16 +132,7 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
                                     progress=progress, refresh=refresh)
     if refresh != "reference":
         raise ValueError(f"refresh {refresh!r}: the Python engine has only the 'reference' policy")
-    if not (np.isfinite(h) and h > 0 and np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"time step h = {h} and end time t_end = {t_end} must be positive and finite")
-    if scheme == "newmark":
-        am, af, gamma, beta = 0.0, 0.0, 0.5, 0.25
-    elif scheme == "generalized-alpha":
-        am, af, gamma, beta = generalized_alpha(rho_inf)
-    else:
-        raise ValueError(f"scheme {scheme!r}: use 'generalized-alpha' or 'newmark'")
-    if newton not in ("full", "modified"):
-        raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
+    am, af, gamma, beta = scheme_parameters(t_end, h, scheme, rho_inf, newton)
     min_step = h / 64 if min_step is None else min_step
     free, F = system.free, system.F_ext
     M = system.M

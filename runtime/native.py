@@ -272,17 +272,8 @@ def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, sc
     chunks of ``chunk_steps`` steps (default CHUNK_STEPS with an output file or a progress bar,
     else CHUNK_STEPS_QUIET), so the CSV and the progress bar are updated as the run goes and an
     interrupt is honoured between chunks."""
-    from .dynamic import DynamicResult, State, _Progress, generalized_alpha
-    if not (np.isfinite(h) and h > 0 and np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"time step h = {h} and end time t_end = {t_end} must be positive and finite")
-    if scheme == "newmark":
-        am, af, gamma, beta = 0.0, 0.0, 0.5, 0.25
-    elif scheme == "generalized-alpha":
-        am, af, gamma, beta = generalized_alpha(rho_inf)
-    else:
-        raise ValueError(f"scheme {scheme!r}: use 'generalized-alpha' or 'newmark'")
-    if newton not in ("full", "modified"):
-        raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
+    from .dynamic import DynamicResult, State, _Progress, scheme_parameters
+    am, af, gamma, beta = scheme_parameters(t_end, h, scheme, rho_inf, newton)
     if refresh not in REFRESH:
         raise ValueError(f"refresh {refresh!r}: use {' or '.join(map(repr, REFRESH))}")
     if int(save_every) < 1:
