@@ -229,9 +229,12 @@ def prepare(s: Subject) -> None:
 
 def numeric(s: Subject, M) -> np.ndarray:
     M = sp.Matrix(M)
-    resolve = getattr(s.proto.domain, "resolve", None)  # a domain's named constants (Triangle: b_i, Δ, …)
-    if resolve is not None:
-        M = resolve(M)
+    defs = getattr(s.proto.domain, "constant_definitions", ())  # a domain's named constants (Triangle: b_i, Δ, …)
+    if defs:
+        vals = dict(s.subs)
+        for c, d in defs:  # in dependency order: exact values at the check's parameters
+            vals[c] = sp.sympify(d).xreplace(vals)
+        M = M.xreplace({c: vals[c] for c, _ in defs})
     return np.array(M.subs(s.subs).evalf(30), dtype=float)
 
 

@@ -390,6 +390,15 @@ def _monomial(net: tuple) -> sp.Expr:
     return sp.Mul(*[s ** e for s, e in net])
 
 
+def _term(c: sp.Expr, mono: sp.Expr) -> sp.Expr:
+    """c·mono for a number c and a monomial, built directly (the canonical Mul: number first, then the
+    monomial's sorted factors) instead of through Mul.flatten, the hot spot of the Specht integrals."""
+    if mono == 1 or c == 1:
+        return c * mono
+    args = mono.args if mono.is_Mul else (mono,)
+    return sp.Mul._from_args((c,) + args)
+
+
 def _from_rest(acc: dict, make) -> sp.Expr:
     """Σ over packed monomials with coefficients make(v); the common monomial factor is taken out
     (Δ⁻² × (…) instead of a Δ⁻² in every term)."""
@@ -404,8 +413,9 @@ def _from_rest(acc: dict, make) -> sp.Expr:
     syms = set().union(*[set(k) for k, _ in terms])
     common = {s: min(k.get(s, 0) for k, _ in terms) for s in syms}
     common = {s: e for s, e in common.items() if e}
-    body = sp.Add(*[c * _monomial(tuple(sorted(((s, e - common.get(s, 0)) for s, e in k.items()
-                                                 if e != common.get(s, 0)), key=lambda kv: kv[0].name)))
+    order = sorted(syms, key=lambda s: s.name)
+    body = sp.Add(*[_term(c, _monomial(tuple((s, k.get(s, 0) - common.get(s, 0)) for s in order
+                                             if k.get(s, 0) != common.get(s, 0))))
                     for k, c in terms])
     return _monomial(tuple(sorted(common.items(), key=lambda kv: kv[0].name))) * body
 
@@ -518,10 +528,57 @@ class Triangle(Domain):
         return expr
 
     def reduce(self, expr: sp.Expr) -> sp.Expr:
-        """A canonical form for identity tests: x, y and L1 eliminated, constants resolved, cancelled
-        (a rational function of L2, L3 and the vertex coordinates; 0 exactly when expr vanishes)."""
-        e = self.resolve(self._no_xy(expr).xreplace({L1: 1 - L2 - L3}))
-        return sp.cancel(sp.expand(e))
+        """An exact zero test for identities (``ancfgen check``'s completeness): 0 when expr vanishes
+        identically, else one non-zero term of its reduced numerator.
+
+        x, y and L1 are eliminated and every constant is resolved; the denominators Δ, l_i², l_i and
+        any other symbol are cleared by multiplying with a monomial; then Δ and l_i² become their
+        polynomials in the vertex coordinates and l_i^n = (l_i²)^(n//2) l_i^(n%2). What remains is a
+        polynomial in L2, L3, the vertex coordinates, the l_i (to the powers 0 or 1, linearly
+        independent over the rational functions of the vertices) and any other symbol: it is zero iff
+        all its coefficients are (exact integer arithmetic; sympy's cancel takes minutes here)."""
+        e = self.resolve(self._no_xy(expr)).xreplace({L1: 1 - L2 - L3})
+        e = e.xreplace({self.values[self.D]: self.D, **{self.values[q]: q for q in self.lsq}})
+        e = e.replace(lambda t: t.is_Pow and t.base in self.lsq and t.exp.is_Rational and t.exp.q == 2,
+                      lambda t: self.l[self.lsq.index(t.base)] ** int(t.exp.p))
+        try:
+            terms, den = _to_poly(sp.sympify(e))
+        except _NotLaurent:
+            return sp.cancel(sp.expand(e))
+        decoded = []
+        for ex, cf in terms.items():
+            net = dict(_net_exponents(ex >> 3 * _BITS))
+            for k, L in enumerate(AREA_COORDINATES):
+                if (ex >> k * _BITS) & _MASK:
+                    net[L] = (ex >> k * _BITS) & _MASK
+            decoded.append((net, cf))
+        shift = {}
+        for net, _ in decoded:
+            for sym, k in net.items():
+                shift[sym] = min(shift.get(sym, 0), k)
+        lsq_of = {L: q for L, q in zip(self.l, self.lsq)}
+        subst = {self.D: _to_poly(self.values[self.D]), **{q: _to_poly(self.values[q]) for q in self.lsq}}
+        total = ({}, 1)
+        for net, cf in decoded:
+            part = ({0: cf}, 1)
+            for sym in set(net) | set(shift):
+                k = net.get(sym, 0) - shift.get(sym, 0)
+                if not k:
+                    continue
+                if sym in lsq_of:
+                    part = _pmul(part, _ppow(subst[lsq_of[sym]], k // 2))
+                    k %= 2
+                    if not k:
+                        continue
+                base = subst.get(sym)
+                part = _pmul(part, _ppow(base, k) if base is not None else _to_poly(sym ** k))
+            total = _padd(total, part)
+        if not total[0]:
+            return sp.Integer(0)
+        ex, cf = next(iter(total[0].items()))
+        lv = [(ex >> k * _BITS) & _MASK for k in range(3)]
+        return sp.Rational(cf, total[1]) * sp.Mul(*[L ** k for L, k in zip(AREA_COORDINATES, lv)]) \
+            * _monomial(_net_exponents(ex >> 3 * _BITS))
 
     # ---------------------------------------------------------------- Domain interface
     def is_admissible(self, expr):

@@ -276,10 +276,28 @@ def _latex_matrix(M: sp.Matrix, names) -> str:
     return sp.latex(M, symbol_names=names, mat_delim="[")
 
 
+# LaTeX of identical expressions with the same symbol names, kept across elements in one process:
+# every plate element shares the plate energy's W, ∂W/∂u and ∂²W/∂u², whose printing (≈ 2.5 s per
+# exact-curvature plate) dominated `ancfgen generate --all`. Output is unchanged.
+_LATEX_CACHE: dict = {}
+
+
+def _latex(e, names: dict) -> str:
+    if isinstance(e, sp.MatrixBase):
+        e = sp.ImmutableMatrix(e)
+    key = (e, tuple(sorted(((str(k), v) for k, v in names.items()))))
+    hit = _LATEX_CACHE.get(key)
+    if hit is None:
+        if len(_LATEX_CACHE) > 20000:
+            _LATEX_CACHE.clear()
+        hit = _LATEX_CACHE[key] = sp.latex(e, symbol_names=names)
+    return hit
+
+
 def render_formulas(deriv: Derivation, ctx: dict, ops: dict) -> str:
     spec = deriv.spec
     names = _latex_symbol_names(deriv)
-    lat = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
+    lat = lambda e: _latex(e, names)  # noqa: E731
     terms = []
     for t in deriv.terms:
         nu = t.nu

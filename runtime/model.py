@@ -124,6 +124,9 @@ class Model:
             if p == "nu":
                 if not np.all(np.isfinite(arr)) or np.any(arr <= -1) or np.any(arr >= 0.5):
                     raise ModelError(f"{el.name}: Poisson ratio nu = {val!r} must be in (−1, 0.5)")
+            elif p in el.manifest["prototype"].get("signed_parameters", ()):  # e.g. triangle vertex coordinates
+                if not np.all(np.isfinite(arr)):
+                    raise ModelError(f"{el.name}: parameter {p} = {val!r} is not finite")
             else:
                 _finite_positive(p, arr)
             par[:, j] = arr
