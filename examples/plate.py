@@ -1,7 +1,9 @@
-"""Example 6 — Kirchhoff ANCF plates (BFS 48 DOF, ACM 36 DOF) on a simply supported square.
+"""Example 6 — Kirchhoff ANCF plates (BFS 48 DOF, ACM 36 DOF, Clough–Felippa 36 DOF) on a simply
+supported square.
 
 λ = ωa²√(ρh/D) → π²(m² + n²) under refinement (BFS is conforming: from above, at ≈ h⁴; ACM is
-non-conforming in the normal slope: from below), and the centre deflection under a uniform
+non-conforming in the normal slope: from below, ≈ h²; Clough–Felippa is C¹-conforming but complete
+only to degree 2: from above, ≈ h²), and the centre deflection under a uniform
 pressure against the Navier series. At the flat reference the ANCF Jacobian's out-of-plane block
 is the conventional K_FEM,bend, so these are the FEM plate's numbers (the paper's Section 4.3).
 """
@@ -42,7 +44,9 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
     rows = []
     ns = (2, 4) if quick else (2, 4, 8)
     curves = {}
-    for element in ("bfs_plate", "acm_plate"):
+    tol = {"bfs_plate": {2: 3e-3, 4: 2e-4, 8: 2e-5}, "acm_plate": {2: 1e-1, 4: 4e-2, 8: 1.2e-2},
+           "clough_felippa_quad": {2: 1e-1, 4: 3e-2, 8: 8e-3}}
+    for element in tol:
         errs = []
         for n in ns:
             m, mesh = ss_square(element, n)
@@ -52,7 +56,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
             errs.append(abs(lam / ref.ss_plate_lambda(1, 1) - 1))
             rows.append(Row(f"{element} simply supported square {n}×{n}: λ₁₁ = ωa²√(ρh/D)", lam,
                             ref.ss_plate_lambda(1, 1), t.elapsed, "", "π²(1² + 1²)",
-                            {2: 1e-1, 4: 4e-2, 8: 1.2e-2}[n] if element == "acm_plate" else {2: 3e-3, 4: 2e-4, 8: 2e-5}[n]))
+                            tol[element][n]))
         rate = float(-np.polyfit(np.log(ns), np.log(errs), 1)[0])
         rows.append(Row(f"{element}: convergence rate of λ₁₁ (n = {ns[0]}…{ns[-1]})", rate, 4.0 if element == "bfs_plate" else 2.0,
                         0.0, "", "errors " + ", ".join(f"{e:.1e}" for e in errs)))

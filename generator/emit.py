@@ -177,7 +177,10 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
     load = [ccode(v.xreplace(subs)) for v in deriv.load_shape]
     ref = sp.symbols(f"xi0:{dom.dim}")
     expand = getattr(dom, "expand", sp.expand)  # the domain's normal form (derive.py); sp.expand by default
-    shape_exprs = [expand(sp.sympify(s).subs(dom.to_material(ref))) for s in proto.shape_functions]
+    # A composite domain gives each shape function as a Piecewise over its pieces (a branch in C).
+    shape_of = getattr(dom, "shape_expression", None)
+    shape_exprs = [shape_of(s, ref) if shape_of else expand(sp.sympify(s).subs(dom.to_material(ref)))
+                   for s in proto.shape_functions]
     shape = [ccode(e.xreplace(subs)) for e in shape_exprs]
     sigs = signatures(cname)
 
@@ -313,7 +316,10 @@ def render_formulas(deriv: Derivation, ctx: dict, ops: dict) -> str:
     return env.get_template("formulas.md.j2").render(
         name=spec.name, description=spec.description, proto=spec.prototype, energy=spec.energy, m=spec.m,
         ndof=deriv.element.ndof, version=ctx["version"], sympy_version=ctx["sympy_version"], spec_hash=ctx["spec_hash"],
-        shape=[lat(sp.factor(s)) for s in spec.prototype.shape_functions],
+        # a composite domain prints each shape function piece by piece (cases), not as Σ χ_t p_t
+        shape=[spec.prototype.domain.shape_latex(s, lambda e: lat(sp.factor(e)))
+               if hasattr(spec.prototype.domain, "shape_latex") else lat(sp.factor(s))
+               for s in spec.prototype.shape_functions],
         dofs=[(j + 1, d.node + 1, d.kind, d.ancf_name) for j, d in enumerate(spec.prototype.dofs)],
         q=[c.label for c in deriv.element.coordinates],
         M=_latex_matrix(deriv.M_FEM, names), Q=_latex_matrix(deriv.Q_FEM.T, names),

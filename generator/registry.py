@@ -16,7 +16,8 @@ from pathlib import Path
 from .prototype import PrototypeError
 from .transform import ElementSpec
 
-BUILTIN_MODULES = ["hermite_beam", "bfs_plate", "acm_plate", "hermite_beam_gi", "na_beam", "specht_triangle", "morley_triangle"]
+BUILTIN_MODULES = ["hermite_beam", "bfs_plate", "acm_plate", "hermite_beam_gi", "na_beam", "specht_triangle", "morley_triangle",
+                   "clough_felippa_quad"]
 
 
 class DefinitionError(PrototypeError):

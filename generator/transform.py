@@ -89,8 +89,10 @@ class ElementSpec:
             for qp in qps:
                 syms = set().union(sp.sympify(qp.weight).free_symbols,
                                    *(sp.sympify(v).free_symbols for v in qp.point.values()))
-                # points in the material coordinates, or in the domain's own (Triangle: area coordinates)
-                keys_ok = set(qp.point) in (set(dom.coordinates), set(getattr(dom, "local_coordinates", ())))
+                # points in the material coordinates, in the domain's own (Triangle: area coordinates) or
+                # in both (CompositeRectangle: x, y and the piece indicators χ_t)
+                local = set(getattr(dom, "local_coordinates", ()))
+                keys_ok = set(qp.point) in (set(dom.coordinates), local, set(dom.coordinates) | local)
                 if not keys_ok or syms - allowed:
                     raise PrototypeError(f"element {self.name}: the order-{o} quadrature of domain {dom.canonical()} "
                                          "must give points in the material coordinates and weights in the geometry "

@@ -25,7 +25,7 @@ from ancfgen.runtime.static import solve_static
 
 E, NU, H, RHO = 2.1e11, 0.3, 0.01, 7850.0
 D = E * H**3 / (12 * (1 - NU**2))
-PLATES = ["bfs_plate", "acm_plate"]
+PLATES = ["bfs_plate", "acm_plate", "clough_felippa_quad"]
 
 
 def plate(element, n, edges="ssss", size=(1.0, 1.0), nu=NU, ny=None):

@@ -1,0 +1,352 @@
+"""Composite (macro-element) prototypes: a rectangle cut into sub-triangles, C¹ piecewise bases on it.
+
+A macro-element's shape functions are piecewise polynomials. They are written as one sympy
+expression Σ_t χ_t p_t(x, y), with an indicator symbol χ_t per sub-triangle (χ_t = 1 on triangle t,
+0 elsewhere; χ_t χ_u = δ_tu χ_t). Derivatives in x, y act on the pieces (χ_t is constant on each);
+``CompositeRectangle`` integrates piece by piece (exactly) and puts every quadrature point in one
+piece (χ set to 0/1), so derive.py, the optimiser and the C printer see ordinary polynomials in the
+geometry parameters. Nothing downstream knows the element is composite; only the shape kernel
+branches on the piece containing ξ.
+
+``c1_basis`` builds the basis of a macro-element from its pieces: polynomial pieces of one degree,
+C¹ continuity across every interior edge and a lowered degree of the normal slope along the outer
+edges as linear constraints on the piece coefficients, corner DOFs (w, w_x, w_y). What the
+constraints leave beyond the corner DOFs (the "interior coordinates") is eliminated before the
+ANCF transform, w = N_e u_e + N_i u_i with u_i = T u_e; ``MacroBasis.elimination`` says how.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy as sp
+from sympy.polys.domains import QQ
+
+from .domain import (QUAD_DIGITS, TRIANGLE_RULES, QuadraturePoint, Rectangle, _laurent_poly, _NotLaurent,
+                     triangle_rule, triangle_rule_degree, x, y)
+
+# The rectangle cut by its two diagonals into four triangles meeting at the centre, in reference
+# coordinates (ξ, η) = (x/a, y/b), each counter-clockwise: bottom, right, top, left. Piece t has
+# corner t as its first vertex.
+DIAGONAL_SPLIT = (((0, 0), (1, 0), ("1/2", "1/2")), ((1, 0), (1, 1), ("1/2", "1/2")),
+                  ((1, 1), (0, 1), ("1/2", "1/2")), ((0, 1), (0, 0), ("1/2", "1/2")))
+CORNERS = ((0, 0), (1, 0), (1, 1), (0, 1))  # node order of the rectangle prototypes
+XI, ETA = sp.symbols("xi eta", real=True)  # reference coordinates of the basis construction
+
+
+def _rational_point(p) -> tuple[sp.Rational, sp.Rational]:
+    return tuple(sp.Rational(c) for c in p)
+
+
+def _area(tri) -> sp.Rational:
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    return ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)) / 2
+
+
+@lru_cache(maxsize=None)
+def _moment(tri: tuple, i: int, j: int) -> sp.Rational:
+    """∫ ξ^i η^j dξ dη over a reference triangle (exact): ξ, η in the area coordinates L2, L3 and
+    ∫ L2^b L3^c dA = 2A b! c!/(b + c + 2)!."""
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    l2, l3 = sp.symbols("l2 l3")
+    poly = sp.Poly((x0 + l2 * (x1 - x0) + l3 * (x2 - x0)) ** i * (y0 + l2 * (y1 - y0) + l3 * (y2 - y0)) ** j, l2, l3)
+    twice = 2 * _area(tri)
+    return sum((c * twice * sp.factorial(p) * sp.factorial(q) / sp.factorial(p + q + 2) for (p, q), c in poly.terms()),
+               sp.Integer(0))
+
+
+def _inside(tri, px, py):
+    """sympy condition 'point (px, py) lies in the closed triangle' (barycentric coordinates ≥ 0)."""
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    conds = []
+    for (ax, ay), (bx, by) in (((x1, y1), (x2, y2)), ((x2, y2), (x0, y0)), ((x0, y0), (x1, y1))):
+        side = sp.expand((bx - ax) * (py - ay) - (by - ay) * (px - ax))  # ≥ 0: left of the edge (counter-clockwise)
+        if side.free_symbols:  # integer coefficients with no common factor, for a readable condition in C
+            side = sp.Poly(side, *sorted(side.free_symbols, key=lambda s: s.name)).primitive()[1].as_expr()
+        conds.append(side >= 0)
+    return sp.And(*conds)
+
+
+class CompositeRectangle(Rectangle):
+    """0 ≤ x ≤ a, 0 ≤ y ≤ b cut into sub-triangles (``pieces``, counter-clockwise vertex triples in
+    the reference coordinates ξ = x/a, η = y/b; default: the two diagonals, four triangles).
+
+    Shape functions are Σ_t χ_t p_t(x, y) (polynomials p_t in x, y; ``chi`` the indicators).
+    Integrals are exact, piece by piece; quadrature uses the symmetric triangle rule of the asked
+    degree on every piece; a point on a piece boundary (a node) is evaluated in the first piece
+    containing it, which is exact for the values and slopes of a C¹ basis."""
+
+    def __init__(self, pieces=DIAGONAL_SPLIT, a: sp.Symbol | None = None, b: sp.Symbol | None = None):
+        super().__init__(a, b)
+        self.pieces = tuple(tuple(_rational_point(p) for p in tri) for tri in pieces)
+        for k, tri in enumerate(self.pieces):
+            if len(tri) != 3:
+                raise ValueError(f"sub-triangle {k} has {len(tri)} vertices, not 3")
+            if _area(tri) <= 0:
+                raise ValueError(f"sub-triangle {k} {tri} is clockwise or degenerate; give its vertices "
+                                 "counter-clockwise")
+            if any(not (0 <= c <= 1) for p in tri for c in p):
+                raise ValueError(f"sub-triangle {k} {tri} leaves the unit square of (ξ, η)")
+        if sum(_area(t) for t in self.pieces) != 1:
+            raise ValueError("the sub-triangles must tile the unit square of (ξ, η): their areas sum to "
+                             f"{sum(_area(t) for t in self.pieces)}, not 1")
+        self.chi = sp.symbols(f"chi1:{len(self.pieces) + 1}", real=True)
+        self.internal_symbols = self.chi
+        self.extra_symbols = self.chi  # allowed in shape functions (Prototype.validate)
+        self.local_coordinates = self.chi
+        self.admissible_description = ("Σ_t chi_t p_t(x, y): polynomials in x, y per sub-triangle, with the domain's "
+                                       "indicators chi_t")
+
+    # ---------------------------------------------------------------- pieces
+    def piece_values(self, t: int) -> dict:
+        """χ on piece t: χ_t = 1, the others 0."""
+        return {c: sp.Integer(1 if k == t else 0) for k, c in enumerate(self.chi)}
+
+    def piece(self, expr: sp.Expr, t: int) -> sp.Expr:
+        """The polynomial of expr on piece t."""
+        return sp.sympify(expr).xreplace(self.piece_values(t))
+
+    def piece_of(self, xi, eta) -> int:
+        """The first piece whose closed triangle contains the reference point (ξ, η)."""
+        for t, tri in enumerate(self.pieces):
+            if bool(_inside(tri, sp.nsimplify(xi), sp.nsimplify(eta))):
+                return t
+        raise ValueError(f"reference point ({xi}, {eta}) lies in no sub-triangle")
+
+    def shape_expression(self, expr: sp.Expr, reference: tuple) -> sp.Expr:
+        """expr at reference point (ξ, η) = ``reference`` (symbols) as a Piecewise over the pieces,
+        for the shape kernel (the first piece containing the point wins on shared edges)."""
+        xi, eta = reference
+        mat = {x: self.a * xi, y: self.b * eta}
+        branches = [(sp.expand(self.piece(expr, t).xreplace(mat)), _inside(tri, xi, eta))
+                    for t, tri in enumerate(self.pieces)]
+        branches[-1] = (branches[-1][0], True)
+        return sp.Piecewise(*branches)
+
+    def shape_latex(self, expr: sp.Expr, latex) -> str:
+        """LaTeX of a piecewise function as cases, one line per sub-triangle (vertices in x, y)."""
+        rows = []
+        for t, tri in enumerate(self.pieces):
+            verts = ",\\ ".join(f"({sp.latex(self.a * px)}, {sp.latex(self.b * py)})" for px, py in tri)
+            rows.append(f"{latex(self.piece(expr, t))} & \\text{{on }} T_{{{t + 1}}} = [{verts}]")
+        return "\\begin{cases} " + " \\\\ ".join(rows) + " \\end{cases}"
+
+    # ---------------------------------------------------------------- Domain interface
+    def is_admissible(self, expr):
+        return sp.sympify(expr).is_polynomial(x, y, *self.chi)
+
+    def evaluate(self, expr, point):
+        expr = sp.sympify(expr)
+        if all(c in point for c in self.chi):
+            return expr.subs(point)
+        t = self.piece_of(sp.sympify(point[x]) / self.a, sp.sympify(point[y]) / self.b)
+        return self.piece(expr, t).subs(point)
+
+    def reduce(self, expr: sp.Expr) -> sp.Expr:
+        """Exact zero test for identities (``ancfgen check``): 0 when expr vanishes on every piece,
+        else its expanded polynomial on the first piece where it does not."""
+        for t in range(len(self.pieces)):
+            e = sp.expand(self.piece(expr, t))
+            if e != 0:
+                return e
+        return sp.Integer(0)
+
+    def integrate(self, expr):
+        """Exact Σ_t ∫_{T_t} p_t dx dy: ∫_{T_t} x^i y^j = a^(i+1) b^(j+1) ∫_{T_t} ξ^i η^j dξ dη (a
+        χ-free monomial counts on every piece, one with χ_t on piece t, one with two χ's nowhere)."""
+        expr = sp.sympify(expr)
+        syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b} | set(self.chi), key=lambda s: s.name))
+        try:
+            p = _laurent_poly(expr, syms)
+        except _NotLaurent:  # e.g. square roots of parameters: piece by piece with sympy
+            return self._integrate_fallback(expr)
+        n, ia, ib = len(syms), syms.index(self.a), syms.index(self.b)
+        ichi = [syms.index(c) for c in self.chi]
+        acc: dict[tuple[int, ...], object] = {}
+        for monom, coeff in p.terms():
+            i, j = monom[0], monom[1]
+            net = [monom[2 + k] - monom[2 + n + k] for k in range(n)]
+            on = [t for t, k in enumerate(ichi) if net[k]]
+            if len(on) > 1:
+                continue
+            for k in ichi:
+                net[k] = 0
+            moment = sum((_moment(tri, i, j) for tri in self.pieces), sp.Integer(0)) if not on \
+                else _moment(self.pieces[on[0]], i, j)
+            if moment == 0:
+                continue
+            net[ia] += i + 1
+            net[ib] += j + 1
+            key = tuple(net)
+            acc[key] = acc.get(key, QQ(0)) + coeff * QQ(int(moment.p), int(moment.q))
+        return sp.Add(*[sp.Rational(int(c.numerator), int(c.denominator)) * sp.Mul(*[s ** e for s, e in zip(syms, key)])
+                        for key, c in sorted(acc.items()) if c])
+
+    def _integrate_fallback(self, expr):
+        out = sp.Integer(0)
+        for t, tri in enumerate(self.pieces):
+            (x0, y0), (x1, y1), (x2, y2) = tri
+            l2, l3 = sp.symbols("l2 l3")
+            X = self.a * (x0 + l2 * (x1 - x0) + l3 * (x2 - x0))
+            Y = self.b * (y0 + l2 * (y1 - y0) + l3 * (y2 - y0))
+            e = sp.expand(self.piece(expr, t).xreplace({x: X, y: Y}))
+            out += 2 * _area(tri) * self.a * self.b * sp.integrate(e, (l3, 0, 1 - l2), (l2, 0, 1))
+        return out
+
+    def to_material(self, reference):
+        """x, y and the indicators χ_t (as Piecewise in ξ, η) of a reference point."""
+        xi, eta = reference
+        out = {x: self.a * xi, y: self.b * eta}
+        for t, c in enumerate(self.chi):
+            branches = [(sp.Integer(0), _inside(tri, xi, eta)) for tri in self.pieces[:t]]
+            out[c] = sp.Piecewise(*branches, (sp.Integer(1), _inside(self.pieces[t], xi, eta)), (sp.Integer(0), True))
+        return out
+
+    def quadrature(self, order):
+        out = []
+        for t, tri in enumerate(self.pieces):
+            (x0, y0), (x1, y1), (x2, y2) = tri
+            area = _area(tri)
+            for (l1, l2, l3), w in triangle_rule(order):
+                xi = sp.Float(l1 * x0 + l2 * x1 + l3 * x2, QUAD_DIGITS)
+                eta = sp.Float(l1 * y0 + l2 * y1 + l3 * y2, QUAD_DIGITS)
+                out.append(QuadraturePoint((xi, eta), {x: self.a * xi, y: self.b * eta, **self.piece_values(t)},
+                                           w * area * self.a * self.b))
+        return out
+
+    def describe_quadrature(self, order):
+        d = triangle_rule_degree(order)
+        name = TRIANGLE_RULES[d][0]
+        npts = len(triangle_rule(order))
+        asked = f", for degree {order}" if d != order else ""
+        return (f"symmetric {name} on each of the {len(self.pieces)} sub-triangles ({npts * len(self.pieces)} points), "
+                f"exact to degree {d} per piece{asked}")
+
+    def canonical(self):
+        tris = "; ".join("(" + ", ".join(f"({px}, {py})" for px, py in tri) + ")" for tri in self.pieces)
+        return f"CompositeRectangle(a={self.a}, b={self.b}; sub-triangles in (x/a, y/b): {tris})"
+
+
+# --------------------------------------------------------------------------- C¹ macro bases
+@dataclass(frozen=True)
+class MacroBasis:
+    """Shape functions of a C¹ macro-element and how they were obtained."""
+
+    shape_functions: list[sp.Expr]  # Σ_t χ_t p_t(x, y), in the DOF order of ``dofs``
+    dofs: list[tuple[int, str]]  # (corner, 'w' | 'w_x' | 'w_y')
+    n_coefficients: int  # Σ_t dim P_degree
+    n_constraints: int  # rank of the continuity and edge constraints
+    n_interior: int  # parameters the constraints leave beyond the corner DOFs
+    elimination: str  # how the interior parameters were eliminated
+    # the interior directions N_i (zero corner DOFs) before elimination; empty when none are left
+    interior_functions: list[sp.Expr] = ()
+
+
+def _edges(pieces):
+    """{frozenset of two vertices: [pieces having that edge]}."""
+    out: dict = {}
+    for t, tri in enumerate(pieces):
+        for k in range(3):
+            out.setdefault(frozenset((tri[k], tri[(k + 1) % 3])), []).append(t)
+    return out
+
+
+def _on_line(expr, A, B):
+    """Coefficients of expr restricted to the segment A + s(B − A), as a polynomial in s."""
+    s = sp.Symbol("s")
+    e = sp.expand(expr.xreplace({XI: A[0] + s * (B[0] - A[0]), ETA: A[1] + s * (B[1] - A[1])}))
+    return sp.Poly(e, s).all_coeffs() if e != 0 else []
+
+
+def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: int = 1,
+             aspect: sp.Rational = sp.Integer(1)) -> MacroBasis:
+    """The C¹ piecewise-polynomial basis on ``domain``'s pieces with corner DOFs (w, w_x, w_y).
+
+    Constraints on the Σ_t dim P_degree piece coefficients (in ξ, η; C¹ in ξ, η is C¹ in x, y):
+    on every interior edge the jump of the value and of both first derivatives vanishes identically;
+    on every outer edge the normal slope is a polynomial of degree ≤ ``normal_slope_degree`` along
+    the edge (degree 1: linear, as Clough–Felippa's outer edges, so that the slope along a shared edge
+    depends on that edge's two corners only and neighbours are C¹). Interior parameters left after
+    the constraints are eliminated by static condensation of ∫(Δw)² dA, the minimiser for given corner
+    DOFs (``aspect`` = a/b enters Δ = (∂ξξ + (a/b)² ∂ηη)/a²). With the outer trace of w and ∇w fixed by
+    the corner DOFs, ∫(w_xx w_yy − w_xy²) dA = ∮ w_x ∂_s w_y ds is fixed as well, so this is also the
+    condensation of the linear Kirchhoff bending energy for every ν: T depends on the geometry only."""
+    pieces = domain.pieces
+    mons = [XI ** i * ETA ** j for i in range(degree + 1) for j in range(degree + 1 - i)]
+    nm = len(mons)
+    coef = sp.symbols(f"k0:{nm * len(pieces)}")
+    P = [sum((coef[nm * t + k] * mons[k] for k in range(nm)), sp.Integer(0)) for t in range(len(pieces))]
+    eqs = []
+    for edge, owners in _edges(pieces).items():
+        A, B = sorted(edge)
+        if len(owners) == 2:
+            d = P[owners[0]] - P[owners[1]]
+            for e in (d, sp.diff(d, XI), sp.diff(d, ETA)):
+                eqs += _on_line(e, A, B)
+        elif len(owners) == 1:
+            if A[0] == B[0] and A[0] in (0, 1):
+                dn = sp.diff(P[owners[0]], XI)
+            elif A[1] == B[1] and A[1] in (0, 1):
+                dn = sp.diff(P[owners[0]], ETA)
+            else:
+                raise ValueError(f"edge {A}–{B} of piece {owners[0]} lies inside the square but belongs to one "
+                                 "piece only: the sub-triangles do not tile the square conformingly")
+            cs = _on_line(dn, A, B)[::-1]  # ascending powers of s
+            eqs += cs[normal_slope_degree + 1:]
+        else:
+            raise ValueError(f"edge {A}–{B} is shared by {len(owners)} sub-triangles")
+    Amat = sp.Matrix([[sp.diff(e, c) for c in coef] for e in eqs if e != 0])
+    Z = sp.Matrix.hstack(*Amat.nullspace())  # coefficients of the constrained space, one column each
+    rank = len(coef) - Z.cols
+
+    # corner DOFs (in ξ, η: w, w_ξ, w_η); corner c is evaluated in the first piece containing it
+    dofs = [(c, kind) for c in range(4) for kind in ("w", "w_x", "w_y")]
+    F = []
+    for c, kind in dofs:
+        vx, vy = CORNERS[c]
+        t = domain.piece_of(vx, vy)
+        e = {"w": P[t], "w_x": sp.diff(P[t], XI), "w_y": sp.diff(P[t], ETA)}[kind]
+        F.append([sp.diff(e.xreplace({XI: vx, ETA: vy}), k) for k in coef])
+    F = sp.Matrix(F) * Z
+    if F.rank() < len(dofs):
+        raise ValueError(f"the corner DOFs are not independent on the constrained space (rank {F.rank()} of "
+                         f"{len(dofs)}): the pieces and edge conditions do not give a {len(dofs)}-DOF element")
+    n_int = Z.cols - len(dofs)
+    if n_int == 0:
+        G = Z * F.inv()
+        how = (f"none left: the {rank} independent C¹ and outer-edge constraints on {len(coef)} piece coefficients "
+               f"leave exactly the {len(dofs)} corner DOFs (the basis is unique; T is empty)")
+    else:
+        # particular solution for the corner DOFs + the interior directions (F Zi = 0), then condensation
+        Zi = Z * sp.Matrix.hstack(*F.nullspace())
+        Ze = Z * F.pinv()  # any right inverse works: the condensed basis is unique
+        ka = sp.Rational(aspect) ** 2
+        def energy_matrix(U, V):
+            out = sp.zeros(U.cols, V.cols)
+            for t, tri in enumerate(pieces):
+                lu = [sum((U[nm * t + k, col] * mons[k] for k in range(nm)), sp.Integer(0)) for col in range(U.cols)]
+                lv = [sum((V[nm * t + k, col] * mons[k] for k in range(nm)), sp.Integer(0)) for col in range(V.cols)]
+                du = [sp.expand(sp.diff(f, XI, 2) + ka * sp.diff(f, ETA, 2)) for f in lu]
+                dv = [sp.expand(sp.diff(f, XI, 2) + ka * sp.diff(f, ETA, 2)) for f in lv]
+                for i in range(U.cols):
+                    for j in range(V.cols):
+                        poly = sp.Poly(du[i] * dv[j], XI, ETA)
+                        out[i, j] += sum((cf * _moment(tri, p, q) for (p, q), cf in poly.terms()), sp.Integer(0))
+            return out
+        Kii, Kie = energy_matrix(Zi, Zi), energy_matrix(Zi, Ze)
+        G = Ze - Zi * Kii.LUsolve(Kie)
+        how = (f"static condensation: the {rank} constraints on {len(coef)} piece coefficients leave {n_int} interior "
+               f"parameters, set to minimise ∫(Δw)² dA for given corner DOFs (a/b = {aspect}; independent of ν)")
+    a, b = domain.a, domain.b
+    scale = {"w": sp.Integer(1), "w_x": a, "w_y": b}  # ∂/∂x = (1/a)∂/∂ξ: the slope functions carry a, b
+    to_xy = {XI: x / a, ETA: y / b}
+
+    def functions(cols, scales):
+        out = []
+        for j, sc in enumerate(scales):
+            pj = [sp.expand(sum((cols[nm * t + k, j] * mons[k] for k in range(nm)), sp.Integer(0))) for t in range(len(pieces))]
+            out.append(sum((c * sc * p.xreplace(to_xy) for c, p in zip(domain.chi, pj)), sp.Integer(0)))
+        return out
+    shapes = functions(G, [scale[kind] for _, kind in dofs])
+    interior = functions(Zi, [sp.Integer(1)] * n_int) if n_int else []
+    return MacroBasis(shapes, dofs, len(coef), rank, n_int, how, interior)
