@@ -6,7 +6,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import AncfgenError
+from .errors import AncfgenError, ModelError
 from .post import beam_polyline
 
 
@@ -22,17 +22,22 @@ def _plt():
 
 def deformed_shapes(system, states: Sequence[np.ndarray], labels: Sequence[str], path: str | Path,
                     title: str = "", reference: bool = True, axes=(0, 1)) -> Path:
-    """Centre lines of beam sets for several states (projected on two axes for 3D)."""
+    """Centre lines of the beam sets for several states (projected on two axes for 3D); plate sets
+    are left out (``plate_surface`` or ``vtk.write_vtu`` show them)."""
+    beams = [k for k, s in enumerate(system.sets) if s.el.dim == 1]
+    if not beams:
+        raise ModelError("deformed_shapes draws beam centre lines and the system has no beam set; "
+                         "use plot.plate_surface or vtk.write_vtu for plates")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     if reference:
-        for k in range(len(system.sets)):
+        for k in beams:
             r = beam_polyline(system, system.q0, set_index=k)
-            ax.plot(r[:, axes[0]], r[:, axes[1]], "k--", lw=0.8, label="reference" if k == 0 else None)
+            ax.plot(r[:, axes[0]], r[:, axes[1]], "k--", lw=0.8, label="reference" if k == beams[0] else None)
     for q, lab in zip(states, labels):
-        for k in range(len(system.sets)):
+        for k in beams:
             r = beam_polyline(system, q, set_index=k)
-            ax.plot(r[:, axes[0]], r[:, axes[1]], lw=1.5, label=lab if k == 0 else None)
+            ax.plot(r[:, axes[0]], r[:, axes[1]], lw=1.5, label=lab if k == beams[0] else None)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("xyz"[axes[0]] + " [m]")
     ax.set_ylabel("xyz"[axes[1]] + " [m]")
@@ -109,8 +114,13 @@ def _save(fig, path) -> Path:
 
 def plate_surface(system, q: np.ndarray, path: str | Path, title: str = "", set_index: int = 0,
                   points: int = 5, scale: float = 1.0) -> Path:
-    """The deformed mid-surface of a plate set in 3D (displacements × ``scale``), coloured by w."""
-    from .post import sample_positions
+    """The deformed mid-surface of a plate set in 3D (displacements × ``scale``), coloured by w.
+    Rectangles are drawn as a ``points`` × ``points`` grid per element, triangles as their
+    subdivided reference triangle (``post.reference_cells``)."""
+    from .post import _set, reference_cells, reference_domain, sample_positions
+    el = _set(system, q, set_index)[0].el
+    if el.dim != 2:
+        raise ModelError(f"set {set_index} ({el.name}) is not a plate set; plot beams with deformed_shapes")
     plt = _plt()
     r = sample_positions(system, q, points, set_index)
     r0 = sample_positions(system, system.q0, points, set_index)
@@ -119,10 +129,21 @@ def plate_surface(system, q: np.ndarray, path: str | Path, title: str = "", set_
     ax = fig.add_subplot(projection="3d")
     w = r[..., 2]
     norm = plt.Normalize(float(w.min()), float(w.max()) if w.max() > w.min() else float(w.min()) + 1.0)
-    for e in range(r.shape[0]):
-        g = r[e].reshape(points, points, 3)
-        ax.plot_surface(g[..., 0], g[..., 1], g[..., 2], facecolors=plt.cm.viridis(norm(g[..., 2])),
-                        linewidth=0, antialiased=False, shade=False)
+    if reference_domain(el) == "rectangle":
+        for e in range(r.shape[0]):
+            g = r[e].reshape(points, points, 3)
+            ax.plot_surface(g[..., 0], g[..., 1], g[..., 2], facecolors=plt.cm.viridis(norm(g[..., 2])),
+                            linewidth=0, antialiased=False, shade=False)
+    else:
+        # the lattice is not a grid, so plot_surface does not apply: one polygon per sub-triangle,
+        # coloured by its mean w, as plot_surface colours the grid's cells
+        from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+        local = reference_cells(el, points)[1]
+        tris = r[:, local].reshape(-1, 3, 3)  # (n_el · n_cells, 3 vertices, xyz)
+        ax.add_collection3d(Poly3DCollection(tris, facecolors=plt.cm.viridis(norm(tris[..., 2].mean(axis=1))),
+                                             linewidths=0, antialiased=False))
+        pts = r.reshape(-1, 3)
+        ax.auto_scale_xyz(pts[:, 0], pts[:, 1], pts[:, 2])  # a collection does not rescale the axes
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")

@@ -1,7 +1,51 @@
-"""Post-processing: positions sampled inside elements with the element's own shape functions."""
+"""Post-processing: positions sampled inside elements with the element's own shape functions.
+
+Every position comes from r(ξ) = Σ_i s_i(ξ) q_i over the element's own coordinates (the shape
+kernel at reference points ξ, the element's slice q[dof_map] of the state). Nodal vectors the
+element does not list never enter — in particular Morley's mid-side nodes, which carry only r_n
+for the element (any r such a node may hold for the model's bookkeeping is not read).
+
+Reference domains (from the manifest's ``prototype.domain``):
+
+- interval: ξ ∈ [0, 1], ``points`` equidistant points;
+- rectangle (and macro-elements on one, CompositeRectangle): (ξ, η) ∈ [0, 1]², a ``points`` ×
+  ``points`` grid, ξ running fastest;
+- triangle: (ξ, η) = (L2, L3) on the unit triangle ξ, η ≥ 0, ξ + η ≤ 1, the triangular lattice
+  (i, j)/(points − 1) with i + j ≤ points − 1, row by row (η outer, ξ inner): points(points + 1)/2
+  points, subdivided into (points − 1)² triangles.
+"""
 from __future__ import annotations
 
 import numpy as np
+
+from .errors import AncfgenError, ModelError
+
+DOMAINS = ("interval", "rectangle", "triangle")
+# the cell type (meshio / VTK name) that tiles each reference domain's sample points
+CELL_TYPES = {"interval": "line", "rectangle": "quad", "triangle": "triangle"}
+
+
+def reference_domain(el) -> str:
+    """'interval', 'rectangle' or 'triangle': the element's reference domain, from its manifest."""
+    text = str(el.manifest["prototype"].get("domain", ""))
+    name = text.split("(", 1)[0].strip().lower()
+    # A specialised domain keeps its base's reference coordinates and says so in its name, e.g. the
+    # macro-element CompositeRectangle(Rectangle): (ξ, η) = (x/a, y/b) on [0, 1]² like Rectangle.
+    kind = next((d for d in DOMAINS if name.endswith(d)), name)
+    if not text:  # manifests written before the domain was recorded: only intervals and rectangles existed
+        kind = "interval" if el.dim == 1 else "rectangle"
+    if kind not in DOMAINS:
+        raise AncfgenError(f"{el.name}: post-processing knows the reference domains {DOMAINS}, not {text!r}")
+    if (kind == "interval") != (el.dim == 1):
+        raise AncfgenError(f"{el.name}: domain {text!r} does not match the element dimension {el.dim}; "
+                           "the manifest is inconsistent — regenerate the element")
+    return kind
+
+
+def _check_points(points) -> int:
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise ModelError(f"points = {points!r} must be an integer ≥ 2 (sample points per element edge, ends included)")
+    return int(points)
 
 
 def _ref_grid(dim: int, k: int) -> np.ndarray:
@@ -12,17 +56,71 @@ def _ref_grid(dim: int, k: int) -> np.ndarray:
     return np.column_stack([X.ravel(), Y.ravel()])
 
 
-def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
-    """r at ``points`` reference points per direction of every element of a set.
+def _lattice_index(k: int) -> np.ndarray:
+    """idx[j, i] = sample number of lattice point (i, j) of the triangle, −1 outside (i + j > k − 1)."""
+    idx = -np.ones((k, k), np.int64)
+    n = 0
+    for j in range(k):
+        idx[j, :k - j] = np.arange(n, n + k - j)
+        n += k - j
+    return idx
 
-    Returns (n_el, points, m) for beams and (n_el, points², m) for plates: r(ξ) = Σ_i s_i(ξ) q_i.
+
+def reference_points(el, points: int) -> np.ndarray:
+    """The (npts, dim) reference coordinates at which ``sample_positions`` evaluates ``el``."""
+    k = _check_points(points)
+    kind = reference_domain(el)
+    if kind != "triangle":
+        return _ref_grid(el.dim, k)
+    j, i = np.nonzero(_lattice_index(k) >= 0)  # row-major: η (j) outer, ξ (i) inner — the sample order
+    return np.column_stack([i, j]) / (k - 1.0)
+
+
+def reference_cells(el, points: int) -> tuple[str, np.ndarray]:
+    """(cell type, local connectivity into ``reference_points``) tiling one element's samples:
+    segments of an interval, quads of a rectangle grid, triangles of the triangle lattice, all
+    counter-clockwise in (ξ, η)."""
+    k = _check_points(points)
+    kind = reference_domain(el)
+    if kind == "interval":
+        t = np.arange(k)
+        return "line", np.column_stack([t[:-1], t[1:]])
+    if kind == "rectangle":
+        g = np.arange(k * k).reshape(k, k)  # g[j, i]: η row j, ξ column i
+        return "quad", np.stack([g[:-1, :-1], g[:-1, 1:], g[1:, 1:], g[1:, :-1]], axis=-1).reshape(-1, 4)
+    g = _lattice_index(k)
+    cells = []
+    for j in range(k - 1):
+        for i in range(k - 1 - j):
+            cells.append((g[j, i], g[j, i + 1], g[j + 1, i]))  # "upward" triangle at (i, j)
+            if i + 1 <= k - 2 - j:
+                cells.append((g[j, i + 1], g[j + 1, i + 1], g[j + 1, i]))  # the "downward" one beside it
+    return "triangle", np.array(cells, np.int64)
+
+
+def _set(system, q, set_index: int):
+    if isinstance(set_index, bool) or not isinstance(set_index, (int, np.integer)) \
+            or not -len(system.sets) <= set_index < len(system.sets):
+        raise ModelError(f"set_index = {set_index!r}: the system has {len(system.sets)} element sets")
+    q = np.asarray(q)
+    if q.shape != (system.n,) or q.dtype.kind not in "fiu":
+        raise ModelError(f"q must be a real state vector of shape ({system.n},), got {q.dtype} {q.shape}")
+    return system.sets[set_index], q.astype(float, copy=False)
+
+
+def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
+    """r at the reference points of every element of a set (``reference_points``).
+
+    Returns (n_el, points, m) for beams, (n_el, points², m) for rectangles and
+    (n_el, points(points + 1)/2, m) for triangles: r(ξ) = Σ_i s_i(ξ) q_i.
     """
-    s = system.sets[set_index]
+    s, q = _set(system, q, set_index)
     el, m = s.el, system.model.m
-    xi = _ref_grid(el.dim, points)
+    xi = reference_points(el, points)
     qe = q[s.dof_map].reshape(s.n, el.n_shape, m)
     out = np.empty((s.n, xi.shape[0], m))
-    # elements with identical parameters share one table (uniform meshes: a single evaluation)
+    # elements with identical parameters share one table (uniform meshes: a single evaluation;
+    # a triangle mesh has one per element, since the vertex coordinates are parameters)
     uniq, inv = np.unique(s.par, axis=0, return_inverse=True)
     for u, pe in enumerate(uniq):
         S = el.shape(xi, pe)  # (npts, N)
@@ -31,7 +129,22 @@ def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0)
     return out
 
 
+def sample_mesh(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> tuple[np.ndarray, str, np.ndarray]:
+    """(positions (n_el · npts, m), cell type, cells (n_cells, nv) into those positions): the sampled
+    set as a mesh of segments, quads or triangles. Every element keeps its own sample points (shared
+    element edges are duplicated), so the cells never mix two elements' fields."""
+    r = sample_positions(system, q, points, set_index)
+    ne, npt, m = r.shape
+    kind, local = reference_cells(system.sets[set_index].el, points)
+    cells = (np.arange(ne)[:, None, None] * npt + local[None]).reshape(-1, local.shape[1])
+    return r.reshape(-1, m), kind, cells
+
+
 def beam_polyline(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
     """The deformed centre line of a beam set as one (n_points, m) polyline (shared nodes once)."""
+    el = _set(system, q, set_index)[0].el
+    if el.dim != 1:
+        raise ModelError(f"set {set_index} ({el.name}) is not a beam set: sample it with sample_positions or "
+                         "sample_mesh, plot it with plot.plate_surface, or write it with vtk.write_vtu")
     r = sample_positions(system, q, points, set_index)
     return np.concatenate([r[0]] + [ri[1:] for ri in r[1:]], axis=0)

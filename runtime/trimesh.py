@@ -23,7 +23,9 @@ of local edge i (the edge opposite local vertex i) is that global normal, −1 o
 element's mid-side coordinate IS the global r_n and neighbours share it without any sign handling
 (generator/library/morley_triangle.py). ``Model.add_node`` requires a position on every node, so a
 mid-side node also carries r = the edge midpoint, which no element uses and which is fixed (it is
-not an unknown); use ``TriMesh.vertex_nodes`` for nodal positions.
+not an unknown); use ``TriMesh.vertex_nodes`` for nodal positions. Post-processing (post.py, vtk.py,
+plot.py) never reads that r: positions come from the shape functions and the element's own
+coordinates.
 
 Edge conditions (on a list of edges, e.g. ``mesh.boundary_edges(lambda x, y: np.isclose(x, 0))``):
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import AncfgenError
-from .post import sample_positions
+from .post import sample_mesh
 
 
 def _meshio():
@@ -18,26 +18,23 @@ def _meshio():
 
 
 def write_vtu(system, q: np.ndarray, path: str | Path, points: int = 9) -> Path:
-    """The deformed structure as a .vtu file: beams as polylines, plates as quad grids per element,
-    with the displacement from the reference as point data."""
+    """The deformed structure as a .vtu file, with the displacement from the reference as point data:
+    beams as polylines, rectangular plates as quad grids and triangles as subdivided triangles per
+    element (``post.reference_points`` / ``post.reference_cells``: ``points`` samples per element
+    edge). Each element has its own points, so element edges are duplicated, not merged."""
     meshio = _meshio()
     pts, disp, cells = [], [], []
     offset = 0
-    for k, s in enumerate(system.sets):
-        r = sample_positions(system, q, points, k)
-        r0 = sample_positions(system, system.q0, points, k)
-        ne, npt, m = r.shape
-        pad = (lambda a: np.concatenate([a, np.zeros(a.shape[:-1] + (3 - m,))], axis=-1)) if m < 3 else (lambda a: a)
-        pts.append(pad(r).reshape(-1, 3))
-        disp.append(pad(r - r0).reshape(-1, 3))
-        idx = offset + np.arange(ne * npt).reshape(ne, npt)
-        if s.el.dim == 1:
-            cells.append(("line", np.column_stack([idx[:, :-1].ravel(), idx[:, 1:].ravel()])))
-        else:
-            g = idx.reshape(ne, points, points)
-            quads = np.stack([g[:, :-1, :-1], g[:, :-1, 1:], g[:, 1:, 1:], g[:, 1:, :-1]], axis=-1).reshape(-1, 4)
-            cells.append(("quad", quads))
-        offset += ne * npt
+    m = system.model.m
+    # padded to 3 components: VTK points are 3D
+    pad = (lambda a: np.concatenate([a, np.zeros(a.shape[:-1] + (3 - m,))], axis=-1)) if m < 3 else (lambda a: a)
+    for k in range(len(system.sets)):
+        r, kind, conn = sample_mesh(system, q, points, k)
+        r0 = sample_mesh(system, system.q0, points, k)[0]
+        pts.append(pad(r))
+        disp.append(pad(r - r0))
+        cells.append((kind, offset + conn))
+        offset += len(r)
     mesh = meshio.Mesh(np.concatenate(pts), cells, point_data={"displacement": np.concatenate(disp)})
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -722,3 +722,36 @@ def test_morley_membrane_nonconformity_in_stretching_and_large_deflection():
     print("large deflection w/h (linear theory 2.0): " + ", ".join(f"{k[0][:6]} n={k[1]}: {v:.4f}" for k, v in wh.items()))
     assert abs(wh["specht_triangle", 8] - wh["specht_triangle", 4]) < 0.01
     assert wh["morley_triangle", 8] > 1.2 * wh["specht_triangle", 8]
+
+
+# --------------------------------------------------------------------------- kernel benchmark set-up
+def test_bench_kernels_times_every_plate_from_a_stress_free_reference():
+    """benchmarks/bench_kernels.py finds every plate element (triangles included) and builds valid
+    states for it: the flat reference it constructs (counter-clockwise triangle, edge signs ±1,
+    Morley's r_n = σ_i × outward normal) must be stress-free — a wrong normal sign or vertex order
+    would give forces of ~1e8 there. Tiny batches; no timing is checked."""
+    import sys
+    from pathlib import Path
+    bench = Path(__file__).resolve().parent.parent / "benchmarks"
+    sys.path.insert(0, str(bench))
+    try:
+        import bench_kernels
+    finally:
+        sys.path.remove(str(bench))
+    names = bench_kernels.plate_elements()
+    assert {"bfs_plate", "acm_plate", "specht_triangle", "morley_triangle"} <= set(names)
+    assert all(load_element(n).dim == 2 for n in names)
+    for name in names:
+        row = bench_kernels.time_kernels(name, 3, 1)
+        assert row["reference_check"] < 1e-12, name
+        assert row["force"] > 0 and row["force+jacobian"] > 0 and row["ops_force"] > 0
+    el = load_element("morley_triangle")
+    geo = dict(bench_kernels.PLATE_GEOMETRY)
+    V = np.array([[geo["x1"], geo["y1"]], [geo["x2"], geo["y2"]], [geo["x3"], geo["y3"]]])
+    d1, d2 = V[1] - V[0], V[2] - V[0]
+    assert d1[0] * d2[1] - d1[1] * d2[0] > 0  # counter-clockwise, as the kernels require
+    assert {geo[f"sigma{i}"] for i in (1, 2, 3)} == {1.0, -1.0}  # both edge orientations exercised
+    wrong = bench_kernels._plate_reference(el, dict(geo, sigma2=-geo["sigma2"]))  # r_n of edge 2 flipped
+    par = np.array([{**geo, **bench_kernels.PLATE_MATERIAL}[p] for p in el.params])
+    e0 = el.measures(bench_kernels._plate_reference(el, geo), par)
+    assert np.linalg.norm(el.force(wrong, e0, par)) > 1e3  # the check above does detect a wrong normal
