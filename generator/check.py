@@ -413,11 +413,15 @@ def check_rigid(s: Subject, rng: np.random.Generator) -> list[Check]:
 
 
 def exact_points_needed(s: Subject, kname: str) -> list[int]:
-    """Gauss points per direction that integrate the conventional stiffness ``kname`` exactly."""
+    """The quadrature order that integrates the conventional stiffness ``kname`` exactly: Gauss points
+    per direction (intervals, rectangles), or, for domains with rules by polynomial degree (triangles,
+    sub-triangles: ``polynomial_degree``), the degree of the product of two of its functions."""
     dom = s.proto.domain
     _, rows, _ = s.spec.energy.linear_stiffness[kname]
     from .derive import quantity_functions
     orders = {o for row in rows for _, o in row}
+    if hasattr(dom, "polynomial_degree"):
+        return [2 * max(dom.polynomial_degree(f) for o in orders for f in quantity_functions(s.proto, o))]
     need = []
     for c in dom.coordinates:
         deg = 0
@@ -438,7 +442,8 @@ def _quadrature_hint(s: Subject, kname: str) -> str:
     if not terms or s.spec.order(terms[0].name) >= need:
         return ""
     t = terms[0]
-    return (f"; term {t.name} uses {s.spec.order(t.name)} Gauss points per direction, {kname} needs ≥ {need} to be "
+    what = "a rule of degree" if hasattr(s.proto.domain, "polynomial_degree") else "Gauss points per direction"
+    return (f"; term {t.name} uses {what} {s.spec.order(t.name)}, {kname} needs ≥ {need} to be "
             f"integrated exactly: ElementSpec(quadrature={{'{t.name}': {need}}})")
 
 

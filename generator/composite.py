@@ -131,6 +131,12 @@ class CompositeRectangle(Rectangle):
             rows.append(f"{latex(self.piece(expr, t))} & \\text{{on }} T_{{{t + 1}}} = [{verts}]")
         return "\\begin{cases} " + " \\\\ ".join(rows) + " \\end{cases}"
 
+    def polynomial_degree(self, expr: sp.Expr) -> int:
+        """Highest total degree in x, y over the pieces (what a rule of that degree integrates)."""
+        degs = [sp.Poly(e, x, y).total_degree() for t in range(len(self.pieces))
+                if (e := sp.expand(self.piece(expr, t))) != 0]
+        return max(degs, default=0)
+
     # ---------------------------------------------------------------- Domain interface
     def is_admissible(self, expr):
         return sp.sympify(expr).is_polynomial(x, y, *self.chi)

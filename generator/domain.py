@@ -580,6 +580,11 @@ class Triangle(Domain):
         return sp.Rational(cf, total[1]) * sp.Mul(*[L ** k for L, k in zip(AREA_COORDINATES, lv)]) \
             * _monomial(_net_exponents(ex >> 3 * _BITS))
 
+    def polynomial_degree(self, expr: sp.Expr) -> int:
+        """Total degree in the area coordinates (L1 eliminated), what a rule of that degree integrates."""
+        e = sp.expand(self._no_xy(expr).xreplace({L1: 1 - L2 - L3}))
+        return sp.Poly(e, L2, L3).total_degree() if e != 0 else 0
+
     # ---------------------------------------------------------------- Domain interface
     def is_admissible(self, expr):
         return sp.sympify(expr).is_polynomial(x, y, *AREA_COORDINATES)
