@@ -91,3 +91,38 @@ def test_unknown_element(args, tmp_path):
 def test_debug_shows_traceback():
     r = ancfgen("--debug", "show", "no_such_element")
     assert r.returncode != 0 and "Traceback" in r.stderr
+
+
+# --------------------------------------------------------------------------- parallel generation
+def _tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_worker_processes_give_the_same_files_as_one_process(tmp_path):
+    one, two = tmp_path / "one", tmp_path / "two"
+    for out, jobs in ((one, "1"), (two, "2")):
+        r = ancfgen("generate", *BEAMS, "--out", str(out), "--jobs", jobs, "--quiet")
+        assert r.returncode == 0, r.stderr
+        assert [ln.split(":")[0] for ln in r.stdout.splitlines()] == list(BEAMS)  # reported in the order asked
+    assert _tree(one) == _tree(two) and len(_tree(one)) == 4 * len(BEAMS)
+
+
+def test_a_failing_worker_means_no_element_is_written(tmp_path, monkeypatch, capsys):
+    """The failure happens in a forked worker after the other element succeeded: nothing is published."""
+    from ancfgen.generator import cli, pipeline
+    real = pipeline.generate
+
+    def flaky(spec, *args, **kwargs):
+        if spec.name == "spatial_cable":
+            raise RuntimeError("derivation blew up")
+        return real(spec, *args, **kwargs)
+    monkeypatch.setattr(pipeline, "generate", flaky)
+    with pytest.raises(RuntimeError, match="derivation blew up"):  # a generator bug keeps its traceback
+        cli.main(["generate", *BEAMS, "--out", str(tmp_path / "out"), "--jobs", "2", "--quiet"])
+    assert not (tmp_path / "out").exists()
+
+
+def test_jobs_must_be_positive(tmp_path):
+    r = ancfgen("generate", "planar_beam", "--out", str(tmp_path), "--jobs", "0")
+    assert r.returncode == 1 and r.stderr.strip() == "ancfgen generate: --jobs 0: give a number of worker processes ≥ 1"
+    assert not any(tmp_path.iterdir())
