@@ -28,18 +28,16 @@ def _say(msg: str) -> None:
 
 
 def step_generate() -> list[Row]:
-    from ancfgen.generator.pipeline import generate
+    from ancfgen.generator.pipeline import generate_many
     from ancfgen.generator.registry import builtin_specs
     from ancfgen.runtime.element import load_element
     rows = []
-    for name, (spec, src) in sorted(builtin_specs().items()):
-        t0 = time.perf_counter()
-        g = generate(spec, src)
-        dt = time.perf_counter() - t0
+    specs = sorted(builtin_specs().items())
+    for (name, _), (rendered, dt) in zip(specs, generate_many([job for _, job in specs])):  # one worker per core
         shipped = load_element(name)
-        same = sum(int((shipped.directory / fn).read_text(encoding="utf-8") == txt) for fn, txt in g.rendered.files.items())
-        rows.append(Row(f"generate {name}: files identical to generated/{name}", same, len(g.rendered.files), dt, "files",
-                        f"jacobian ops {g.rendered.manifest['op_counts']['jacobian']['after_cse']} after CSE", 0.0))
+        same = sum(int((shipped.directory / fn).read_text(encoding="utf-8") == txt) for fn, txt in rendered.files.items())
+        rows.append(Row(f"generate {name}: files identical to generated/{name}", same, len(rendered.files), dt, "files",
+                        f"jacobian ops {rendered.manifest['op_counts']['jacobian']['after_cse']} after CSE", 0.0))
     return rows
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 
@@ -43,6 +42,7 @@ def cmd_list(args) -> int:
 
 def cmd_generate(args) -> int:
     from .emit import publish
+    from .pipeline import generate_many
     from .registry import builtin_specs, load_file
     builtins = builtin_specs()
     jobs = []  # (spec, source, out_root)
@@ -71,48 +71,14 @@ def cmd_generate(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise SystemExit(f"ancfgen generate: --jobs {args.jobs}: give a number of worker processes ≥ 1")
     # Generate everything in memory first: a failure leaves every output folder as it was.
-    results = _generate_all(jobs, args.jobs, args.cse, None if args.quiet else _progress)
+    results = generate_many([(spec, src) for spec, src, _ in jobs], args.jobs, None if args.quiet else _progress,
+                            cse=args.cse)
     for (spec, _, out), (rendered, dt) in zip(jobs, results):
         path = publish(rendered, out)
         ops = rendered.manifest["op_counts"]["jacobian"]
         print(f"{spec.name}: {rendered.manifest['ndof']} DOF, jacobian ops {ops['before_cse']} → {ops['after_cse']} "
               f"after CSE, {dt:.2f} s → {path}")
     return 0
-
-
-_JOBS: list = []  # the parent's job list, inherited by forked workers (specs need not be pickled)
-
-
-def _generate_job(k: int, cse: str, progress: bool):
-    from .pipeline import generate
-    spec, src, _ = _JOBS[k]
-    t0 = time.perf_counter()
-    g = generate(spec, src, _progress if progress else None, cse=cse)
-    return g.rendered, time.perf_counter() - t0
-
-
-def _generate_all(jobs: list, n_workers: int | None, cse: str, progress) -> list:
-    """(rendered element, seconds) per job, in job order. Elements are independent, so with more than
-    one job they are generated in forked worker processes (default: one per core); the output does
-    not depend on the number of workers (each element is rendered alone)."""
-    import multiprocessing
-    import os
-    n = min(len(jobs), n_workers or os.cpu_count() or 1)
-    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        _JOBS[:] = jobs
-        return [_generate_job(k, cse, progress is not None) for k in range(len(jobs))]
-    from concurrent.futures import ProcessPoolExecutor
-    _JOBS[:] = jobs
-    # the most expensive first (the plates), so the last job to finish is a short one
-    order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].prototype.n * jobs[k][0].m)
-    with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork")) as pool:
-        futures = {k: pool.submit(_generate_job, k, cse, progress is not None) for k in order}
-        try:
-            return [futures[k].result() for k in range(len(jobs))]
-        except BaseException:
-            for f in futures.values():
-                f.cancel()
-            raise
 
 
 def cmd_show(args) -> int:
