@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed

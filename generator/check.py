@@ -475,7 +475,7 @@ def bending_acts_in_plane(s: Subject) -> bool:
 
 
 def check_linear(s: Subject) -> list[Check]:
-    m, dim, N = s.m, s.dim, s.proto.n
+    m, dim = s.m, s.dim
     K = s.K0
     Kf = s.deriv.K_FEM
     out = []

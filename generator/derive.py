@@ -115,7 +115,7 @@ def _derive_magnitude(term: EnergyTerm, u: sp.Matrix, e0: list[sp.Symbol]):
     (e2,), (ref,) = term.measures, e0
     k = term.stiffness[0, 0]
     nu = u.rows
-    E2, ratio = sp.Symbol("E2"), sp.Symbol("ratio")
+    ratio = sp.Symbol("ratio")
     G = sp.Matrix([sp.Symbol(f"G{i}") for i in range(nu)])
     HH = {(i, j): sp.Symbol(f"HH{i}_{j}") for i, j in _upper(nu)}
     grad_e2 = sp.Matrix([e2]).jacobian(u).T

@@ -4,7 +4,6 @@ Prototype: ξ = x/L, u = (w1, w1', w2, w2') with ' = d/dx (slopes, not angles);
 s1 = 1 − 3ξ² + 2ξ³, s2 = L(ξ − 2ξ² + ξ³), s3 = 3ξ² − 2ξ³, s4 = L(ξ³ − ξ²).
 ANCF: q = [r1, r1', r2, r2'] (the paper's eq. 10), energy of eq. 31–33.
 """
-import sympy as sp
 
 from ancfgen.generator.domain import Interval, x
 from ancfgen.generator.energy import beam_energy
