@@ -143,13 +143,14 @@ def test_strip_with_nu_zero_reproduces_the_beam_small_deflection(element):
         assert -r.q[s.index(node, "r", 2)] == pytest.approx(ref.eb_cantilever_tip_load(P, L, EI), rel=1e-6)
 
 
-def test_strip_with_nu_zero_large_deflection_matches_the_elastica():
-    """PL²/EI = 2 tip load on a ν = 0 BFS strip vs the extensible elastica of the same strip. The
-    plate's curvature n·r_xx is λ² times the beam's |r'×r''|/|r'|³ (λ = |r_x|), an O(P/EA) effect."""
+@pytest.mark.parametrize("element", ["bfs_plate", "clough_felippa_quad"])
+def test_strip_with_nu_zero_large_deflection_matches_the_elastica(element):
+    """PL²/EI = 2 tip load on a ν = 0 strip of C¹ plates vs the extensible elastica of the same strip.
+    The plate's curvature n·r_xx is λ² times the beam's |r'×r''|/|r'|³ (λ = |r_x|), an O(P/EA) effect."""
     L, b, k = 1.0, 0.1, 2.0
     EI = E * H**3 / 12 * b
     P = k * EI / L**2
-    m, mesh = plate("bfs_plate", 16, "cfff", size=(L, b), nu=0.0, ny=1)
+    m, mesh = plate(element, 16, "cfff", size=(L, b), nu=0.0, ny=1)
     add_edge_load(m, mesh, "right", (0.0, 0.0, -P / b))
     s = m.build()
     r = solve_static(s, load_steps=4)
