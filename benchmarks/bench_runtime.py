@@ -9,6 +9,9 @@ Cases (peer notes: /work/shared/peers/exudyn.md; targets: half of Exudyn's time)
   modified and full Newton, energies recorded every step (save_every = 1);
 * scaling: cost per static Newton iteration (n = 64 … 4096) and per dynamic step
   (n = 64 … 1024, 50 steps) with the exponent of a log–log least-squares fit;
+* refresh policies (``--refresh-scaling`` only): cost per dynamic step of the modified-Newton
+  refresh rules 'reference' and 'corotated', n = 64 … 4096, interleaved, with the exponent, the
+  iterations and refactorisations per step, and the accuracy against full Newton;
 * per-step overhead at small n (n = 1);
 * profile: time per call of each piece of a Newton iteration (element kernels, assembly,
   factorisation, substitution, mass product) in the native engine.
@@ -19,6 +22,7 @@ with ``time.perf_counter``; the table shows the median (and the minimum) of ``--
 The machine is shared: the load average is printed and stored. ``--json PATH`` writes the rows.
 
     python benchmarks/bench_runtime.py [--reps 5] [--quick] [--no-python] [--json out.json]
+    python benchmarks/bench_runtime.py --refresh-scaling [--element planar_beam_gi] [--reps 5]
 """
 from __future__ import annotations
 
@@ -101,8 +105,18 @@ def main(argv=None) -> int:
     ap.add_argument("--json", metavar="PATH")
     ap.add_argument("--exudyn", action="store_true",
                     help="also time Exudyn (benchmarks/exudyn_cases.py) interleaved with the native engine")
+    ap.add_argument("--refresh-scaling", action="store_true",
+                    help="only the refresh-policy scaling study (refresh_scaling: 'reference' vs 'corotated')")
+    ap.add_argument("--element", default="planar_beam", help="element of --refresh-scaling (planar_beam, planar_beam_gi)")
     args = ap.parse_args(argv)
     reps = 3 if args.quick else args.reps
+    if args.refresh_scaling:
+        res = refresh_scaling(reps, element=args.element)
+        if args.json:
+            with open(args.json, "w", encoding="utf-8") as f:
+                json.dump(res, f, indent=1)
+            print(f"wrote {args.json}")
+        return 0
     engines = ["native"] if args.no_python else ["python", "native"]
     load0 = os.getloadavg()
     rows: list[dict] = []
@@ -141,7 +155,8 @@ def main(argv=None) -> int:
     for n in ns_dyn:
         s, out = pendulum(n)
         t_end = 1.0 if n <= 64 else 0.2
-        variants = [("modified", "reference"), ("full", "reference"), ("modified", "contraction")]
+        variants = [("modified", "reference"), ("full", "reference"), ("modified", "contraction"),
+                    ("modified", "corotated")]
         for newton, refresh in variants:
             for eng in engines:
                 if eng == "python" and refresh != "reference":
@@ -173,7 +188,8 @@ def main(argv=None) -> int:
               f" (from minima {fits['static_per_iteration']['exponent_min']:.3f}); "
               + ", ".join(f"{n}: {t * 1e6:.1f} µs ({t / n * 1e9:.0f} ns/el)" for n, t in zip(big, per_it)))
     ns_scale = (64, 256, 1024) if args.quick else (64, 128, 256, 512, 1024)
-    for newton, refresh in (("modified", "reference"), ("modified", "contraction"), ("full", "reference")):
+    for newton, refresh in (("modified", "reference"), ("modified", "contraction"), ("modified", "corotated"),
+                            ("full", "reference")):
         per_step, per_step_min, per_it = [], [], []
         for n in ns_scale:
             s, out = pendulum(n)
@@ -262,6 +278,55 @@ def main(argv=None) -> int:
                            reps=reps, rows=rows, fits=fits, profile=prof), f, indent=1)
         print(f"wrote {args.json}")
     return 0
+
+
+def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 4096), t_end: float = 0.2,
+                    policies=("reference", "corotated")) -> dict:
+    """Cost per dynamic step of the modified-Newton refresh policies on the flexible pendulum
+    (t = 0 … t_end, h = 1e-3), n = 64 … 4096: per n, one warm-up each, then ``reps`` rounds with the
+    policies interleaved (order alternating); medians, the exponent of a log–log fit over n, the
+    iterations and refactorisations per step, and the accuracy against full Newton (tip position,
+    energy drift)."""
+    print(f"refresh scaling: pendulum ({element}), modified Newton, t = 0 … {t_end:g} s, h = 1e-3, "
+          f"{reps} interleaved rounds per n (more for small n), load {os.getloadavg()[0]:.2f}")
+    print(f"{'n':>5} {'refresh':<11} {'ms/step':>9} {'min':>9} {'ns/el/step':>11} {'it/step':>8} {'fact/step':>9} "
+          f"{'|tip − full|':>12} {'ΔE':>9} {'ΔE full':>9}")
+    out_rows, per = [], {p: [] for p in policies}
+    for n in ns:
+        s, out = pendulum(n, element)
+        k = max(reps, int(reps * 1024 / n)) if n < 1024 else reps
+        run = {p: (lambda p=p: integrate(s, t_end, 1e-3, rho_inf=0.9, outputs=out, engine="native", refresh=p))
+               for p in policies}
+        res = {p: run[p]() for p in policies}  # warm-up (context, rotation tables)
+        ts = {p: [] for p in policies}
+        for i in range(k):
+            for p in (policies if i % 2 == 0 else policies[::-1]):
+                t0 = time.perf_counter()
+                res[p] = run[p]()
+                ts[p].append(time.perf_counter() - t0)
+        full = integrate(s, t_end, 1e-3, rho_inf=0.9, newton="full", outputs=out, engine="native")
+        tipf = full.final.q[out]
+        for p in policies:
+            r = res[p]
+            med, mn = statistics.median(ts[p]) / r.steps, min(ts[p]) / r.steps
+            per[p].append(med)
+            dtip = float(np.max(np.abs(r.final.q[out] - tipf)))
+            row = dict(n=n, refresh=p, element=element, ms_per_step=med * 1e3, min_ms_per_step=mn * 1e3,
+                       ns_per_element_step=med / n * 1e9, rounds=k, it_per_step=r.newton_iterations / r.steps,
+                       fact_per_step=r.factorizations / r.steps, tip=r.final.q[out].tolist(), tip_full=tipf.tolist(),
+                       tip_diff_full=dtip, energy_drift=r.energy_drift(), energy_drift_full=full.energy_drift())
+            out_rows.append(row)
+            print(f"{n:>5} {p:<11} {med * 1e3:9.4f} {mn * 1e3:9.4f} {med / n * 1e9:11.1f} {row['it_per_step']:8.3f} "
+                  f"{row['fact_per_step']:9.3f} {dtip:12.2e} {row['energy_drift']:9.2e} {row['energy_drift_full']:9.2e}",
+                  flush=True)
+    fits = {p: fit_exponent(ns, per[p]) for p in policies}
+    print("exponent of ms/step, n = %d … %d: " % (ns[0], ns[-1])
+          + ", ".join(f"{p} {e:.3f}" for p, e in fits.items()))
+    if len(policies) == 2:
+        a, b = policies
+        print("ratio %s / %s per n: " % (b, a) + ", ".join(f"{n}: {y / x:.3f}" for n, x, y in zip(ns, per[a], per[b])))
+    print(f"load average at the end {os.getloadavg()[0]:.2f}")
+    return dict(rows=out_rows, exponents=fits, element=element, t_end=t_end, reps=reps)
 
 
 def exudyn_side_by_side(reps: int, rows: list) -> None:

@@ -110,7 +110,7 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
               newton: str = "modified", atol: float = 1e-10, rtol: float = 1e-10, max_iter: int = 12,
               min_step: float | None = None, outputs: Sequence[int] = (), save_every: int = 1,
               v0: np.ndarray | None = None, q0: np.ndarray | None = None, output_file: str | Path | None = None,
-              progress: bool | None = None, engine: str = "auto", refresh: str = "reference") -> DynamicResult:
+              progress: bool | None = None, engine: str = "auto", refresh: str | None = None) -> DynamicResult:
     """Integrate from the reference (or ``q0``) at rest (or ``v0``) to ``t_end`` with step ``h``.
 
     ``outputs``: global coordinate indices to record (``system.index(node, 'r', 1)``); the energies
@@ -119,17 +119,27 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
 
     ``engine``: 'python' (this function's loop), 'native' (the same loop in C, runtime/native.py;
     needs a banded pattern) or 'auto' (native when the pattern is banded and the engine builds).
-    ``refresh`` (native only): the modified-Newton refresh policy, 'reference' (the rule below) or
+    ``refresh`` (native only): the modified-Newton refresh policy, 'reference' (the rule below),
     'contraction' (keep the matrix across steps, refresh it when ‖Δq_k‖/‖Δq_k−1‖ exceeds
-    native.THETA_MAX, see native.c).
+    native.THETA_MAX, see native.c) or 'corotated' (planar models: the rule below, with the stale
+    iteration matrix applied in each node's frame rotated since the factorisation, see native.c;
+    the cost per step stays flat in n on short elements, where the other rules refactorise more
+    and more often). Default (None): 'corotated' for modified Newton with ``engine='auto'`` on a
+    planar model when the native engine runs, else 'reference' (so ``engine='native'`` runs the
+    Python engine's rule).
     """
+    if refresh is None:
+        refresh = "reference"
+        auto_corot = engine == "auto" and newton == "modified" and system.model.m == 2
+    else:
+        auto_corot = False
     if engine != "python":
         from .native import integrate_native, use_native
         if use_native(system, engine):
             return integrate_native(system, t_end, h, rho_inf=rho_inf, scheme=scheme, newton=newton, atol=atol,
                                     rtol=rtol, max_iter=max_iter, min_step=min_step, outputs=outputs,
                                     save_every=save_every, v0=v0, q0=q0, output_file=output_file,
-                                    progress=progress, refresh=refresh)
+                                    progress=progress, refresh="corotated" if auto_corot else refresh)
     if refresh != "reference":
         raise ValueError(f"refresh {refresh!r}: the Python engine has only the 'reference' policy")
     am, af, gamma, beta = scheme_parameters(t_end, h, scheme, rho_inf, newton)

@@ -88,6 +88,14 @@ typedef struct {
     int32_t *kpos;        /* (nsets) work of anc_tangent_factor */
     int n_bad;            /* after a singular factorisation: number of bad pivots */
     int32_t bad[8];       /* ... and the first of them (band columns) */
+    /* co-rotated iteration matrix (policy 2, planar models; native.py builds the tables) */
+    int rot_nnode;        /* nodes that carry a rotation (those with an r_x) */
+    int rot_npair;        /* nodal vectors (both components free) rotated with their node */
+    const int64_t *rot_src;   /* (rot_nnode, 2): global coordinates of each node's r_x */
+    const int32_t *rot_pair;  /* (rot_npair, 2): band rows of the vector's two components */
+    const int32_t *rot_node;  /* (rot_npair): the node (row of rot_src) whose rotation applies */
+    double *rot_ref;      /* (rot_nnode, 2) work: r_x of each node at the factorisation */
+    double *rot_cs;       /* (rot_nnode, 2) work: cos, sin of each node's rotation since then */
 } anc_sys;
 
 typedef struct {
@@ -95,7 +103,11 @@ typedef struct {
     double t, t_end, h, hh, min_step;
     double am, af, gamma, beta, atol, rtol;
     int max_iter, full, save_every, policy;
-    double theta_max;     /* policy 1: refresh when the contraction ‖Δq_k‖/‖Δq_k−1‖ exceeds it */
+    double theta_max;     /* policies 1, 2: refresh when the contraction ‖Δq_k‖/‖Δq_k−1‖ exceeds it */
+    int k_refresh;        /* policies 1, 2: refresh from this iteration of a step on */
+    int rot_from;         /* policy 2: co-rotate from this iteration of a step on, ... */
+    double theta_rot2;    /* ... and from the 2nd once a plain 2nd iteration contracted by more than this */
+    int rot2;             /* policy 2 state: co-rotate from the 2nd iteration (0 at the start of a run) */
     /* cumulative statistics */
     int64_t step_no, iters, facts, reductions;
     /* stop this call after max_steps steps (chunking for output files and progress) */
@@ -594,6 +606,55 @@ int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
     return ANC_OK;
 }
 
+/* Policy 2 (co-rotated iteration matrix). The LU is kept from the factorisation state q_f; a
+ * later iteration at q_k solves with it in the frame of each node rotated since then:
+ * Δq_node = R_node · LU⁻¹(R_nodeᵀ · residual)_node, R_node the planar rotation taking the node's
+ * r_x at q_f to its r_x at q_k, applied to every nodal vector pair of the node (r, r_x, …; a
+ * vector with a fixed component, and a node without r_x, is not rotated). Exact for a rigid
+ * rotation of the whole system: the stale matrix is K_f, and the current one is R K_f Rᵀ. On
+ * short elements the bending stiffness across the beam is ~30 (r_g/l)² times the stretch along
+ * it, so the unrotated stale matrix leaks the stiff direction into the soft one and the modified
+ * iteration contracts only by ≈ √30 (r_g/l) Δθ (∝ n Δθ); rotating removes the leading term. */
+static void rot_save(anc_sys *S, const double *q)
+{
+    const int64_t *restrict src = S->rot_src;
+    double *restrict ref = S->rot_ref;
+    for (int k = 0; k < 2 * S->rot_nnode; ++k) ref[k] = q[src[k]];
+}
+
+/* S->rot_cs ← cos, sin of each node's rotation from rot_ref to its r_x in q. */
+static void rot_angles(anc_sys *S, const double *q)
+{
+    const int64_t *restrict src = S->rot_src;
+    const double *restrict ref = S->rot_ref;
+    double *restrict cs = S->rot_cs;
+    for (int k = 0; k < S->rot_nnode; ++k) {
+        const double a0 = ref[2 * k], a1 = ref[2 * k + 1], b0 = q[src[2 * k]], b1 = q[src[2 * k + 1]];
+        const double nrm = sqrt((a0 * a0 + a1 * a1) * (b0 * b0 + b1 * b1));
+        if (nrm > 1e-300 && isfinite(nrm)) {
+            const double inv = 1.0 / nrm;
+            cs[2 * k] = (a0 * b0 + a1 * b1) * inv;
+            cs[2 * k + 1] = (a0 * b1 - a1 * b0) * inv;
+        } else {  /* a degenerate slope: no rotation (a non-finite iterate fails later anyway) */
+            cs[2 * k] = 1.0;
+            cs[2 * k + 1] = 0.0;
+        }
+    }
+}
+
+/* b (band order) ← R b per nodal vector (sign = +1), or Rᵀ b (sign = −1). */
+static void rot_apply(anc_sys *S, double *b, double sign)
+{
+    const int32_t *restrict pair = S->rot_pair, *restrict node = S->rot_node;
+    const double *restrict cs = S->rot_cs;
+    for (int p = 0; p < S->rot_npair; ++p) {
+        const int k = node[p], i = pair[2 * p], j = pair[2 * p + 1];
+        const double c = cs[2 * k], s = sign * cs[2 * k + 1], x = b[i], y = b[j];
+        b[i] = c * x - s * y;
+        b[j] = s * x + c * y;
+    }
+}
+
 /* The time loop of runtime/dynamic.py: integrate. Runs until t_end (ANC_OK), or for
  * max_steps steps / until rec_cap records are written (ANC_CHUNK: call again), or a failure:
  * ANC_NOCONV / ANC_NONFINITE (Newton failed even at min_step; D->q, v, a, t stay the last
@@ -605,7 +666,19 @@ int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
  *   1 (contraction): keep the matrix across steps; refresh it at the next iteration when the
  *     contraction ‖Δq_k‖/‖Δq_k−1‖ of the current step exceeds theta_max (the rule of Exudyn's
  *     modifiedNewtonContractivity; native.py sets theta_max), also when none exists or the step
- *     size changed, and from iteration 8 on. */
+ *     size changed, and from iteration k_refresh (native.py: 8) on;
+ *   2 (corotated): the refresh rule of policy 1 (native.py: theta_max 0.5, k_refresh 5, i.e. the
+ *     reference rule with a divergence guard), and the co-rotated iteration matrix (rot_save …
+ *     rot_apply above) from iteration rot_from (native.py: 3) of a step on. The first iteration
+ *     uses the plain matrix: it carries the step's large motion, and rotating each node
+ *     separately breaks exact translation invariance. The second one too, as long as that works:
+ *     on the flexible pendulum a co-rotated 2nd iteration leaves an error that the later ones
+ *     reduce only ~1/100 per iteration instead of ~1/1000 (2–5 times more refactorisations);
+ *     but where the plain matrix hardly contracts (a stiff beam spinning: ≈ 1 per iteration), the
+ *     2nd iteration must be co-rotated too. So once the co-rotated 3rd increment of a step is
+ *     more than theta_rot2 (native.py: 0.1) times the plain 2nd one (both with a matrix from
+ *     before the step), D->rot2 is set and the rest of the run co-rotates from the 2nd
+ *     iteration on (the pendulum: ~1e-3, never set; the spinning strip: set in the first steps). */
 int anc_dyn_run(anc_sys *S, anc_dyn *D)
 {
     const int nf = S->nf, n = S->n;
@@ -617,6 +690,7 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
     double *restrict rb = S->rb, *restrict xb = S->xb, *restrict yb = S->yb;
     int64_t steps = 0;
     int last_nonfinite = 0;
+    const int corot = D->policy == 2 && !D->full && S->rot_nnode > 0;
     while (D->t < t_stop) {
         if (steps >= D->max_steps || D->n_rec >= D->rec_cap) return ANC_CHUNK;
         const double t = D->t;
@@ -625,13 +699,13 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
         const double ca = (0.5 - beta) / beta;
         const double c_m = (1.0 - am) * ib;
         memcpy(qk, q, sizeof(double) * (size_t)n);
-        int converged = 0, nonfinite = 0, refresh = 0;
+        int converged = 0, nonfinite = 0, refresh = 0, fact_it = 0;
         double inc_prev = 0.0;
         for (int it = 1; it <= D->max_iter; ++it) {
             int need_K;
             if (D->full || !S->fact_valid || S->fact_h != hs) need_K = 1;
             else if (D->policy == 0) need_K = it > 4;
-            else need_K = refresh || it >= 8;
+            else need_K = refresh || it >= D->k_refresh;
             double *fk = D->fk;
             int st_fact = ANC_OK;
             if (need_K) {
@@ -663,8 +737,17 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
                 S->fact_h = hs;
                 D->facts++;
                 refresh = 0;
+                fact_it = it;
+                if (corot) rot_save(S, qk);
             }
-            anc_solve(S, rb);
+            if (corot && !need_K && (it >= D->rot_from || (it == 2 && D->rot2))) {
+                rot_angles(S, qk);
+                rot_apply(S, rb, -1.0);
+                anc_solve(S, rb);
+                rot_apply(S, rb, 1.0);
+            } else {
+                anc_solve(S, rb);
+            }
             double dx2 = 0.0, q2 = 0.0;
             for (int i = 0; i < nf; ++i) {
                 const int64_t gi = g[i];
@@ -677,7 +760,9 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             const double inc = sqrt(dx2);
             if (!isfinite(inc)) { nonfinite = 1; break; }
             if (inc <= D->atol + D->rtol * sqrt(q2)) { converged = 1; break; }
-            if (D->policy == 1 && !need_K && it > 1 && inc > D->theta_max * inc_prev) refresh = 1;
+            if (D->policy != 0 && !need_K && it > 1 && inc > D->theta_max * inc_prev) refresh = 1;
+            if (corot && !D->rot2 && it == 3 && D->rot_from == 3 && fact_it == 0 && inc > D->theta_rot2 * inc_prev)
+                D->rot2 = 1;  /* the plain 2nd iteration contracted poorly: co-rotate it from now on */
             inc_prev = inc;
         }
         if (!converged) {

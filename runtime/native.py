@@ -20,7 +20,11 @@ Differences from the Python engine, all deliberate:
 - the singular-pivot message maps band columns to global coordinates (band column → free
   coordinate → label), also when fixed coordinates precede free ones;
 - modified Newton can use a contraction-based refresh (``refresh='contraction'``, documented in
-  native.c); the default ``'reference'`` is the rule of runtime/dynamic.py;
+  native.c), or that refresh with a co-rotated iteration matrix (``refresh='corotated'``, planar
+  models: the stale LU applied in each node's frame rotated since the factorisation, native.c:
+  rot_save); ``'reference'`` is the rule of runtime/dynamic.py, and the default of
+  integrate_native and of ``dynamic.integrate(engine='native')``; ``dynamic.integrate`` with
+  ``engine='auto'`` uses ``'corotated'`` for modified Newton on planar models;
 - the first Newton iteration of a step reuses f(q_n) (the predictor is q_n): one force
   evaluation less per step, bitwise the same result.
 """
@@ -54,12 +58,26 @@ BLOCK = 32  # elements per Jacobian-kernel call: the element matrices of a block
 CHUNK_STEPS = 1000
 CHUNK_STEPS_QUIET = 5000
 MAX_RECORDS = 1 << 20  # record buffer rows per C call
-REFRESH = {"reference": 0, "contraction": 1}
+REFRESH = {"reference": 0, "contraction": 1, "corotated": 2}
 # Contraction refresh threshold: refresh the iteration matrix when ‖Δq_k‖/‖Δq_k−1‖ > THETA_MAX.
 # Exudyn's modifiedNewtonContractivity rule uses 0.5; a refactorisation costs about four
 # modified iterations here (beams, n = 16 … 1024), and on the flexible pendulum 0.05 minimises
 # iterations + 4 × refactorisations (n = 16, 1 s: 5777 + 4·141 vs 6397 + 4·137 at 0.5).
 THETA_MAX = 0.05
+K_REFRESH = 8  # 'contraction': refresh from this Newton iteration of a step on
+# 'corotated' (co-rotated iteration matrix, native.c: rot_save): refresh from iteration K_COROT
+# on, as the reference rule, or after a contraction above THETA_COROT (a guard; it does not fire
+# on the flexible pendulum); co-rotate from iteration ROT_FROM on, and from the 2nd once a plain
+# 2nd iteration contracted by more than THETA_ROT2 (native.c, policy 2). Flexible pendulum, 0.2 s,
+# iterations + 3.8 × refactorisations + 1 per step at n = 64 / 1024 / 4096: 5.73 / 5.72 / 5.75
+# (reference rule 5.74 / 7.07 / 10.2); K_COROT 6 → 5.95 … 5.96, 4 → 8.5; always from the 2nd
+# iteration → 6.18 / 7.01 / 8.91; ROT_FROM 4 → 5.73 / 6.14 / 6.95. A free steel strip spinning at
+# 4 rad/s (tests/test_corotated.py), n = 64 … 1024: 5.23 (reference 14.7; from the 3rd only: 13.7).
+# THETA_ROT2 0.05 … 0.5 give the same counts on both.
+THETA_COROT = 0.5
+K_COROT = 5
+ROT_FROM = 3
+THETA_ROT2 = 0.1
 
 OK, CHUNK, NOCONV, SINGULAR, NONFINITE = range(5)
 _DTYPES = {"double": np.dtype(np.float64), "int64_t": np.dtype(np.int64), "int32_t": np.dtype(np.int32)}
@@ -182,6 +200,48 @@ class _Context:
         S.fact_valid = 0
         self.hist_inc = self.hist_res = None
         self.n_iter = ffi.new("int *")
+        self.rot_ready = False
+
+    def rotation_tables(self) -> None:
+        """The tables of the co-rotated iteration matrix (refresh='corotated'), built on first use:
+        for every node with an r_x, the global coordinates of its r_x (its rotation's source), and
+        for every nodal vector with both components free, its two band rows and the node whose
+        rotation it follows (a coordinate vector shared by a joint follows the first node)."""
+        if self.rot_ready:
+            return
+        system, S = self.system, self.S
+        m = system.model.m
+        if m != 2:
+            raise ValueError(f"refresh='corotated' supports planar (m = 2) models only; this model has m = {m}. "
+                             "Use refresh='reference' or 'contraction'")
+        band_of = np.full(system.n, -1, dtype=np.int64)
+        band_of[self.bandg] = np.arange(self.bandg.size)
+        slot = system.slot_of
+        src, pairs, owner, seen = [], [], [], set()
+        for node, vecs in enumerate(system.model.node_vectors):
+            if "r_x" not in vecs:
+                continue
+            k = len(src)
+            src.append([slot[(node, "r_x", c)] for c in range(m)])
+            for v in sorted(vecs, key=lambda x: (len(x), x)):
+                gv = (slot[(node, v, 0)], slot[(node, v, 1)])
+                if gv in seen:
+                    continue
+                seen.add(gv)
+                b = band_of[list(gv)]
+                if b.min() < 0:
+                    continue
+                pairs.append(b.tolist())
+                owner.append(k)
+        nn, npair = len(src), len(pairs)
+        ptr = self.ptr
+        S.rot_src = ptr(np.array(src if nn else [[0, 0]], dtype=np.int64).reshape(-1), "int64_t")
+        S.rot_pair = ptr(np.array(pairs if npair else [[0, 0]], dtype=np.int32).reshape(-1), "int32_t")
+        S.rot_node = ptr(np.array(owner if npair else [0], dtype=np.int32), "int32_t")
+        S.rot_ref = ptr(np.zeros(2 * max(nn, 1)))
+        S.rot_cs = ptr(np.zeros(2 * max(nn, 1)))
+        S.rot_nnode, S.rot_npair = nn, npair
+        self.rot_ready = True
 
     @staticmethod
     def _f64(a: np.ndarray) -> np.ndarray:
@@ -268,14 +328,15 @@ def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, sc
                      v0: np.ndarray | None = None, q0: np.ndarray | None = None, output_file=None,
                      progress: bool | None = None, refresh: str = "reference", chunk_steps: int | None = None):
     """dynamic.integrate in C (same arguments and DynamicResult). ``refresh``: the modified-Newton
-    refresh policy, 'reference' (as dynamic.py) or 'contraction' (see native.c). The C loop runs in
+    refresh policy, 'reference' (as dynamic.py), 'contraction' or 'corotated' (m = 2 only; see
+    native.c). The C loop runs in
     chunks of ``chunk_steps`` steps (default CHUNK_STEPS with an output file or a progress bar,
     else CHUNK_STEPS_QUIET), so the CSV and the progress bar are updated as the run goes and an
     interrupt is honoured between chunks."""
     from .dynamic import DynamicResult, State, _Progress, scheme_parameters
     am, af, gamma, beta = scheme_parameters(t_end, h, scheme, rho_inf, newton)
     if refresh not in REFRESH:
-        raise ValueError(f"refresh {refresh!r}: use {' or '.join(map(repr, REFRESH))}")
+        raise ValueError(f"refresh {refresh!r}: use {', '.join(map(repr, REFRESH))}")
     if int(save_every) < 1:
         raise ValueError(f"save_every = {save_every} must be ≥ 1")
     save_every = int(save_every)
@@ -317,7 +378,10 @@ def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, sc
         D.t, D.t_end, D.h, D.hh, D.min_step = 0.0, float(t_end), float(h), float(h), float(min_step)
         D.am, D.af, D.gamma, D.beta, D.atol, D.rtol = am, af, gamma, beta, float(atol), float(rtol)
         D.max_iter, D.full, D.save_every, D.policy = int(max_iter), newton == "full", save_every, REFRESH[refresh]
-        D.theta_max = THETA_MAX
+        D.theta_max, D.k_refresh = (THETA_COROT, K_COROT) if refresh == "corotated" else (THETA_MAX, K_REFRESH)
+        D.rot_from, D.theta_rot2, D.rot2 = ROT_FROM, THETA_ROT2, 0
+        if refresh == "corotated" and newton != "full":
+            ctx.rotation_tables()
         D.max_steps = chunk_steps
         D.q, D.v, D.a, D.fq, D.qk, D.fk = P(q), P(v), P(a), P(fq), P(qk), P(fk)
         D.n_out, D.out_idx = n_out, P(out_idx, "int64_t")

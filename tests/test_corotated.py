@@ -1,0 +1,154 @@
+"""The co-rotated modified-Newton iteration matrix of the native engine (refresh='corotated',
+runtime/native.c: rot_save … rot_apply; runtime/native.py: _Context.rotation_tables).
+
+The converged answer does not depend on the iteration matrix, only the convergence speed does:
+every policy must give the trajectory of full Newton (and of the Python engine) to the solver
+tolerance, and on a rigidly rotating beam of short elements the co-rotated matrix must need
+fewer iterations than the plain stale one.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ancfgen.runtime import native
+from ancfgen.runtime.dynamic import integrate
+from ancfgen.runtime.mesh import add_beam_line
+from ancfgen.runtime.model import Model
+
+PEND = dict(E=0.7e6, A=0.0018, I=1.215e-8, rho=5540.0)  # the flexible pendulum of the benchmarks
+STRIP = dict(E=2.1e11, A=1e-4, I=1e-4 / 12 * 1e-4, rho=7850.0)  # steel strip 10 × 10 mm
+L = 1.2
+
+pytestmark = pytest.mark.skipif(not native.available(), reason="native engine unavailable")
+
+
+def pendulum(n: int, element: str = "planar_beam"):
+    m = Model(2)
+    beam = add_beam_line(m, element, n, (0, 0), (L, 0), **PEND)
+    m.pin(beam.first)
+    m.add_gravity((0, -9.81))
+    s = m.build()
+    return s, [s.index(beam.last, "r", 0), s.index(beam.last, "r", 1)]
+
+
+def spinning_beam(n: int, omega: float):
+    """A free steel strip (no supports, no gravity) spinning about its centre at ω: v = ω × (r − c)
+    for the positions and v = ω × r_x for the slopes (a rigid rotation, up to a centrifugal
+    stretch of ~1e-7)."""
+    m = Model(2)
+    beam = add_beam_line(m, "planar_beam", n, (0, 0), (L, 0), **STRIP)
+    s = m.build()
+    v0 = np.zeros(s.n)
+    for node in beam.nodes:
+        x, y = (s.q0[s.index(node, "r", c)] for c in (0, 1))
+        v0[s.index(node, "r", 0)], v0[s.index(node, "r", 1)] = -omega * y, omega * (x - L / 2)
+        tx, ty = (s.q0[s.index(node, "r_x", c)] for c in (0, 1))
+        v0[s.index(node, "r_x", 0)], v0[s.index(node, "r_x", 1)] = -omega * ty, omega * tx
+    return s, v0, [s.index(beam.last, "r", 0), s.index(beam.last, "r", 1)]
+
+
+def close(a, b) -> float:
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
+
+
+def test_spinning_free_beam_converges_faster_and_follows_full_newton():
+    s, v0, out = spinning_beam(256, omega=4.0)
+    kw = dict(outputs=out, v0=v0, engine="native")
+    full = integrate(s, 0.1, 1e-3, newton="full", **kw)
+    ref = integrate(s, 0.1, 1e-3, refresh="reference", **kw)
+    rot = integrate(s, 0.1, 1e-3, refresh="corotated", **kw)
+    assert full.steps == ref.steps == rot.steps == 100
+    # the beam did turn (0.4 rad) and stayed nearly rigid: tip on the circle of radius L/2
+    tip = full.final.q[out] - np.array([L / 2, 0.0])
+    assert abs(np.arctan2(tip[1], tip[0]) - 0.4) < 1e-4 and abs(np.hypot(*tip) - L / 2) < 1e-6
+    # the plain stale matrix stalls on the rotation (≈ 6 iterations and a refactorisation every step),
+    # the co-rotated one is exact for it (≈ 4 iterations; refactorisations only in the first steps,
+    # until the engine has seen that the plain 2nd iteration stalls too and co-rotates it as well)
+    assert ref.newton_iterations >= 5 * ref.steps and ref.factorizations >= ref.steps
+    assert rot.newton_iterations <= 4.2 * rot.steps and rot.factorizations <= 10
+    assert rot.newton_iterations < 0.75 * ref.newton_iterations
+    # the same trajectory to the solver tolerance (‖Δq‖ ≤ 1e-10 + 1e-10‖q‖)
+    for r in (ref, rot):
+        assert close(r.outputs, full.outputs) < 1e-8
+        assert close(r.final.q, full.final.q) < 1e-8
+        assert close(r.total_energy, full.total_energy) < 1e-9 * max(1.0, float(np.max(np.abs(full.kinetic))))
+
+
+def test_spinning_free_beam_corotated_equals_the_python_engine():
+    s, v0, out = spinning_beam(24, omega=4.0)
+    kw = dict(outputs=out, v0=v0)
+    py = integrate(s, 0.05, 1e-3, engine="python", **kw)
+    rot = integrate(s, 0.05, 1e-3, engine="native", refresh="corotated", **kw)
+    assert rot.steps == py.steps == 50
+    assert close(rot.outputs, py.outputs) < 1e-8
+    assert close(rot.final.q, py.final.q) < 1e-8
+    assert close(rot.final.v, py.final.v) < 1e-5
+    assert close(rot.total_energy, py.total_energy) < 1e-9 * float(np.max(np.abs(py.kinetic)))
+
+
+@pytest.mark.parametrize("element", ["planar_beam", "planar_beam_gi"])
+def test_pendulum_corotated_equals_reference(element):
+    s, out = pendulum(32, element)
+    ref = integrate(s, 0.2, 1e-3, outputs=out, engine="native", refresh="reference")
+    rot = integrate(s, 0.2, 1e-3, outputs=out, engine="native", refresh="corotated")
+    assert rot.steps == ref.steps == 200 and rot.step_reductions == 0
+    assert close(rot.outputs, ref.outputs) < 1e-8
+    assert close(rot.final.q, ref.final.q) < 1e-8
+    scale = float(np.max(np.abs(ref.gravity)))
+    assert close(rot.total_energy, ref.total_energy) < 1e-8 * scale
+    # full Newton does not use the rotation tables: identical to the plain full-Newton run
+    f1 = integrate(s, 0.02, 1e-3, outputs=out, engine="native", newton="full")
+    f2 = integrate(s, 0.02, 1e-3, outputs=out, engine="native", newton="full", refresh="corotated")
+    assert np.array_equal(f1.final.q, f2.final.q)
+
+
+def test_rotation_tables_of_a_pinned_beam():
+    s, _ = pendulum(3)
+    with native._Lease(s) as ctx:
+        ctx.rotation_tables()
+        S = ctx.S
+        # 4 nodes with r_x; node 0's r is pinned (not rotated): 3 position pairs + 4 slope pairs
+        assert S.rot_nnode == 4 and S.rot_npair == 7
+        band_of = {int(g): i for i, g in enumerate(ctx.bandg)}
+        pairs = {(int(S.rot_pair[2 * p]), int(S.rot_pair[2 * p + 1])) for p in range(S.rot_npair)}
+        assert (band_of[s.index(0, "r_x", 0)], band_of[s.index(0, "r_x", 1)]) in pairs
+        assert s.index(0, "r", 0) not in band_of
+
+
+def test_bad_refresh_values_and_spatial_models_are_refused():
+    s, out = pendulum(4)
+    with pytest.raises(ValueError, match="refresh 'corotate'.*'corotated'"):
+        integrate(s, 0.01, 1e-3, refresh="corotate", engine="native")
+    with pytest.raises(ValueError, match="Python engine has only the 'reference' policy"):
+        integrate(s, 0.01, 1e-3, refresh="corotated", engine="python")
+    m = Model(3)
+    beam = add_beam_line(m, "spatial_cable", 4, (0, 0, 0), (1.0, 0, 0), **PEND)
+    m.pin(beam.first)
+    m.add_gravity((0, -9.81, 0))
+    s3 = m.build()
+    with pytest.raises(ValueError, match=r"planar \(m = 2\) models only.*m = 3"):
+        integrate(s3, 0.01, 1e-3, refresh="corotated", engine="native")
+    # the context stays usable after the refusal
+    r = integrate(s3, 0.01, 1e-3, refresh="contraction", engine="native")
+    assert r.steps == 10
+
+
+def test_default_policy():
+    """engine='auto', modified Newton, planar: 'corotated'; engine='native' and spatial models keep
+    the reference rule; full Newton ignores the policy."""
+    s, out = pendulum(16)
+    auto = integrate(s, 0.05, 1e-3, outputs=out)
+    rot = integrate(s, 0.05, 1e-3, outputs=out, engine="native", refresh="corotated")
+    nat = integrate(s, 0.05, 1e-3, outputs=out, engine="native")
+    ref = integrate(s, 0.05, 1e-3, outputs=out, engine="native", refresh="reference")
+    assert np.array_equal(auto.final.q, rot.final.q) and auto.newton_iterations == rot.newton_iterations
+    assert np.array_equal(nat.final.q, ref.final.q) and nat.newton_iterations == ref.newton_iterations
+    m = Model(3)
+    beam = add_beam_line(m, "spatial_cable", 4, (0, 0, 0), (1.0, 0, 0), **PEND)
+    m.pin(beam.first)
+    m.add_gravity((0, -9.81, 0))
+    s3 = m.build()
+    a3 = integrate(s3, 0.02, 1e-3)
+    r3 = integrate(s3, 0.02, 1e-3, engine="native", refresh="reference")
+    assert np.array_equal(a3.final.q, r3.final.q)
