@@ -130,7 +130,8 @@ def anc_static_warm(n: int, element: str):
     return run
 
 
-def anc_pendulum(n: int, element: str, newton: str, refresh: str = "reference"):
+def anc_pendulum(n: int, element: str, newton: str, refresh: str | None = None):
+    """refresh None: the runtime's default (modified Newton: the co-rotated iteration matrix)."""
     def run():
         s, out = bench_runtime.pendulum(n, element)
         t, r = _timed(lambda: integrate(s, T_END, H, rho_inf=RHO_INF, newton=newton, outputs=out, refresh=refresh))
@@ -292,7 +293,8 @@ def build_cases(quick: bool, smoke: bool, with_exudyn: bool) -> list[Case]:
         heavy = n >= 256
         for newton in ("modified", "full"):
             anc = {GI: anc_pendulum(n, GI, newton), PAPER: anc_pendulum(n, PAPER, newton)}
-            if newton == "modified":
+            if newton == "modified":  # the default is 'corotated'; the older rules for comparison
+                anc[GI + "+reference"] = anc_pendulum(n, GI, newton, "reference")
                 anc[GI + "+contraction"] = anc_pendulum(n, GI, newton, "contraction")
             cases.append(Case(f"pendulum_{newton}", n, "tip (x, y) at t = 1 s [m]",
                               sides({"exudyn": exu_pendulum(n, newton)}, anc), reps=3 if heavy else None,
@@ -543,9 +545,12 @@ def scaling(reps: int, ns=(64, 256, 1024, 4096), t_dyn: float = 0.2, with_exudyn
             mn.append(min(ts) / its)
             counts.append(its)
         series(f"ancfgen {element} static per iteration", ns, med, mn, dict(iterations=counts))
-    variants = [("modified", "reference"), ("modified", "contraction"), ("full", "reference")]
-    for newton, refresh in variants:
-        for element in ((GI, PAPER) if refresh == "reference" else (GI,)):
+    # (Newton, refresh rule, elements): the runtime's defaults (modified: co-rotated; full) on both
+    # elements, the older modified-Newton rules on planar_beam_gi for comparison
+    variants = [("modified", "corotated", (GI, PAPER)), ("modified", "reference", (GI,)),
+                ("modified", "contraction", (GI,)), ("full", "reference", (GI, PAPER))]
+    for newton, refresh, elements in variants:
+        for element in elements:
             med, mn, its, facts = [], [], [], []
             for n in ns:
                 s, o = bench_runtime.pendulum(n, element)
@@ -732,7 +737,8 @@ def check_targets(out: dict) -> dict:
                                                met=r["force_us"] <= TARGETS["kernel_force_us"]
                                                and r["force_jacobian_us"] <= TARGETS["kernel_force_jacobian_us"])
     for name, s in out.get("scaling", {}).get("series", {}).items():
-        if name.startswith("ancfgen"):
+        # the target is on the runtime's defaults; the older refresh rules are shown, not judged
+        if name.startswith("ancfgen") and "(contraction)" not in name and "modified (reference)" not in name:
             t[f"exponent {name}"] = dict(exponent=s["exponent"], exponent_min=s.get("exponent_min"),
                                          met=s["exponent"] <= TARGETS["exponent_max"])
     return t
