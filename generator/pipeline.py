@@ -45,35 +45,86 @@ def write(gen: Generated, out_root: str | Path) -> Path:
     return publish(gen.rendered, out_root)
 
 
-_JOBS: list = []  # the parent's (spec, source) list, inherited by forked workers (specs are not pickled)
+# What forked workers inherit instead of receiving it pickled: the (spec, source) jobs, the CSE
+# backend and the progress callback (any callable, lambdas too). It must be set before the pool
+# forks its workers, and is cleared when generate_many returns.
+_SHARED: dict = {}
 
 
-def _generate_job(k: int, cse: str, progress: Callable[[str], None] | None) -> tuple[RenderedElement, float]:
-    spec, src = _JOBS[k]
+class WorkerError(RuntimeError):
+    """An element failed in a worker process with an exception that cannot be sent back as it is;
+    the message carries its type, text and the worker's traceback."""
+
+
+def _generate_job(k: int) -> tuple[RenderedElement, float]:
+    spec, src = _SHARED["jobs"][k]
     t0 = time.perf_counter()
-    g = generate(spec, src, progress, cse=cse)
+    g = generate(spec, src, _SHARED["progress"], cse=_SHARED["cse"])
     return g.rendered, time.perf_counter() - t0
+
+
+def _worker_job(k: int):
+    """_generate_job in a worker: ("ok", result) or ("error", an exception the parent can unpickle)."""
+    import pickle
+    import traceback
+    try:
+        return "ok", _generate_job(k)
+    except BaseException as exc:  # noqa: BLE001 — everything goes back to the parent, which re-raises
+        try:
+            pickle.loads(pickle.dumps(exc))
+            return "error", exc
+        except Exception:
+            return "error", WorkerError(f"{type(exc).__name__}: {exc}\n--- worker traceback ---\n"
+                                        + "".join(traceback.format_exception(exc)))
+
+
+def _cpu_count() -> int:
+    import os
+    try:
+        return len(os.sched_getaffinity(0))  # respects CPU affinity / container limits
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def generate_many(jobs: list[tuple[ElementSpec, str]], workers: int | None = None,
                   progress: Callable[[str], None] | None = None, cse: str = "sympy") -> list[tuple[RenderedElement, float]]:
     """(rendered element, seconds) for each (spec, source), in the order given; nothing is written.
     Elements are independent, so several are generated in forked worker processes (default: one per
-    core; ``workers=1``: in this process). The files do not depend on the number of workers."""
+    available core; ``workers=1``: in this process). The files do not depend on the number of
+    workers. The first failure is raised as soon as it happens; the other workers are stopped."""
     import multiprocessing
-    import os
-    n = min(len(jobs), workers or os.cpu_count() or 1)
-    _JOBS[:] = jobs
-    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [_generate_job(k, cse, progress) for k in range(len(jobs))]
-    from concurrent.futures import ProcessPoolExecutor
+    n = min(len(jobs), workers or _cpu_count())
+    _SHARED.update(jobs=list(jobs), cse=cse, progress=progress)
+    try:
+        if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            return [_generate_job(k) for k in range(len(jobs))]
+        return _in_workers(jobs, n)
+    finally:
+        _SHARED.clear()
+
+
+def _in_workers(jobs, n: int):
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     # the most expensive first (the plates), so the last job to finish is a short one
     order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].prototype.n * jobs[k][0].m)
-    with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork")) as pool:
-        futures = {k: pool.submit(_generate_job, k, cse, progress) for k in order}
-        try:
-            return [futures[k].result() for k in range(len(jobs))]
-        except BaseException:
-            for f in futures.values():
-                f.cancel()
-            raise
+    pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"))
+    futures = {pool.submit(_worker_job, k): k for k in order}
+    results: dict = {}
+    try:
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for f in done:
+                status, payload = f.result()
+                if status == "error":
+                    raise payload
+                results[futures[f]] = payload
+    except BaseException:
+        # stop now rather than after the running elements (plates take seconds to minutes)
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+    return [results[k] for k in range(len(jobs))]

@@ -126,3 +126,36 @@ def test_jobs_must_be_positive(tmp_path):
     r = ancfgen("generate", "planar_beam", "--out", str(tmp_path), "--jobs", "0")
     assert r.returncode == 1 and r.stderr.strip() == "ancfgen generate: --jobs 0: give a number of worker processes ≥ 1"
     assert not any(tmp_path.iterdir())
+
+
+def test_generate_many_takes_any_progress_callable_and_reports_unpicklable_errors_early():
+    """A lambda as progress (not picklable) works in workers; an exception that cannot be sent back
+    as it is arrives as WorkerError with its type, text and traceback — before a slow element ends."""
+    import time
+
+    from ancfgen.generator import pipeline
+    from ancfgen.generator.library import hermite_beam
+    specs = [(s, "test") for s in hermite_beam.ELEMENTS if s.name in BEAMS]
+    seen = []
+    out = pipeline.generate_many(specs, 2, progress=lambda msg: seen.append(msg))
+    assert [r.name for r, _ in out] == [s.name for s, _ in specs]
+
+    class Odd(Exception):
+        def __init__(self, a, b):  # two required arguments: not unpicklable by default
+            super().__init__(f"odd {a} {b}")
+
+    real = pipeline.generate
+
+    def slow_or_odd(spec, *args, **kwargs):
+        if spec.name == "spatial_cable":
+            raise Odd(1, 2)
+        time.sleep(20)
+        return real(spec, *args, **kwargs)
+    try:
+        pipeline.generate = slow_or_odd
+        t0 = time.perf_counter()
+        with pytest.raises(pipeline.WorkerError, match="Odd: odd 1 2"):
+            pipeline.generate_many(specs, 2)
+        assert time.perf_counter() - t0 < 15
+    finally:
+        pipeline.generate = real
