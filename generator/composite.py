@@ -35,7 +35,10 @@ XI, ETA = sp.symbols("xi eta", real=True)  # reference coordinates of the basis 
 
 
 def _rational_point(p) -> tuple[sp.Rational, sp.Rational]:
-    return tuple(sp.Rational(c) for c in p)
+    """A vertex as two exact rationals ('1/2', 0.5, 1 → 1/2, 1/2, 1; a float by its shortest decimal)."""
+    if len(p) != 2:
+        raise ValueError(f"vertex {p!r} must have two coordinates (ξ, η)")
+    return tuple(sp.nsimplify(c, rational=True) if isinstance(c, float) else sp.Rational(c) for c in p)
 
 
 def _area(tri) -> sp.Rational:
@@ -55,15 +58,23 @@ def _moment(tri: tuple, i: int, j: int) -> sp.Rational:
                sp.Integer(0))
 
 
-def _inside(tri, px, py):
-    """sympy condition 'point (px, py) lies in the closed triangle' (barycentric coordinates ≥ 0)."""
+def _sides(tri, px, py):
+    """The three edge functions of a counter-clockwise triangle at (px, py): all ≥ 0 inside."""
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    return [(bx - ax) * (py - ay) - (by - ay) * (px - ax)
+            for (ax, ay), (bx, by) in (((x1, y1), (x2, y2)), ((x2, y2), (x0, y0)), ((x0, y0), (x1, y1)))]
+
+
+def _inside(tri, px, py, slack=0):
+    """sympy condition 'point (px, py) lies in the closed triangle' (barycentric coordinates ≥ 0;
+    ≥ −slack with a slack, so that a point a round-off outside still counts as inside)."""
     (x0, y0), (x1, y1), (x2, y2) = tri
     conds = []
     for (ax, ay), (bx, by) in (((x1, y1), (x2, y2)), ((x2, y2), (x0, y0)), ((x0, y0), (x1, y1))):
         side = sp.expand((bx - ax) * (py - ay) - (by - ay) * (px - ax))  # ≥ 0: left of the edge (counter-clockwise)
         if side.free_symbols:  # integer coefficients with no common factor, for a readable condition in C
             side = sp.Poly(side, *sorted(side.free_symbols, key=lambda s: s.name)).primitive()[1].as_expr()
-        conds.append(side >= 0)
+        conds.append(side >= -slack)
     return sp.And(*conds)
 
 
@@ -90,6 +101,19 @@ class CompositeRectangle(Rectangle):
         if sum(_area(t) for t in self.pieces) != 1:
             raise ValueError("the sub-triangles must tile the unit square of (ξ, η): their areas sum to "
                              f"{sum(_area(t) for t in self.pieces)}, not 1")
+        # Areas summing to 1 do not make a tiling: every edge is shared by two pieces or lies on a
+        # side of the square, and no piece's centroid lies inside another piece.
+        for edge, owners in _edges(self.pieces).items():
+            A, B = sorted(edge)
+            on_side = (A[0] == B[0] and A[0] in (0, 1)) or (A[1] == B[1] and A[1] in (0, 1))
+            if len(owners) > 2 or (len(owners) == 1 and not on_side):
+                raise ValueError(f"the sub-triangles do not tile the unit square conformingly: edge {A}–{B} "
+                                 f"belongs to {len(owners)} piece(s) {owners}")
+        for t, tri in enumerate(self.pieces):
+            g = tuple(sum(p[k] for p in tri) / 3 for k in range(2))
+            for u, other in enumerate(self.pieces):
+                if u != t and all(s > 0 for s in _sides(other, *g)):
+                    raise ValueError(f"sub-triangles {t} and {u} overlap")
         self.chi = sp.symbols(f"chi1:{len(self.pieces) + 1}", real=True)
         self.internal_symbols = self.chi
         self.extra_symbols = self.chi  # allowed in shape functions (Prototype.validate)
@@ -107,9 +131,15 @@ class CompositeRectangle(Rectangle):
         return sp.sympify(expr).xreplace(self.piece_values(t))
 
     def piece_of(self, xi, eta) -> int:
-        """The first piece whose closed triangle contains the reference point (ξ, η)."""
+        """The first piece whose closed triangle contains the reference point (ξ, η): exact for
+        rational coordinates, within 1e-12 for floating-point ones."""
+        xi, eta = sp.sympify(xi), sp.sympify(eta)
+        exact = xi.is_Rational and eta.is_Rational
+        if not exact and not (xi.is_number and eta.is_number):
+            raise ValueError(f"reference point ({xi}, {eta}) must be numeric (give the geometry's values)")
         for t, tri in enumerate(self.pieces):
-            if bool(_inside(tri, sp.nsimplify(xi), sp.nsimplify(eta))):
+            sides = _sides(tri, xi, eta) if exact else _sides(tri, float(xi), float(eta))
+            if all(s >= (0 if exact else -1e-12) for s in sides):
                 return t
         raise ValueError(f"reference point ({xi}, {eta}) lies in no sub-triangle")
 
@@ -118,7 +148,9 @@ class CompositeRectangle(Rectangle):
         for the shape kernel (the first piece containing the point wins on shared edges)."""
         xi, eta = reference
         mat = {x: self.a * xi, y: self.b * eta}
-        branches = [(sp.expand(self.piece(expr, t).xreplace(mat)), _inside(tri, xi, eta))
+        # a slack of 1e-12: a point a round-off outside the square (or across a diagonal) still gets
+        # the polynomial of the piece it is next to, not the last branch's
+        branches = [(sp.expand(self.piece(expr, t).xreplace(mat)), _inside(tri, xi, eta, sp.Float(1e-12)))
                     for t, tri in enumerate(self.pieces)]
         branches[-1] = (branches[-1][0], True)
         return sp.Piecewise(*branches)
@@ -145,7 +177,9 @@ class CompositeRectangle(Rectangle):
         expr = sp.sympify(expr)
         if all(c in point for c in self.chi):
             return expr.subs(point)
-        t = self.piece_of(sp.sympify(point[x]) / self.a, sp.sympify(point[y]) / self.b)
+        # the geometry may be symbolic (a node {x: a, y: 0}) or given in the point itself
+        a, b = sp.sympify(self.a).subs(point), sp.sympify(self.b).subs(point)
+        t = self.piece_of(sp.sympify(point[x]) / a, sp.sympify(point[y]) / b)
         return self.piece(expr, t).subs(point)
 
     def reduce(self, expr: sp.Expr) -> sp.Expr:
@@ -172,6 +206,8 @@ class CompositeRectangle(Rectangle):
         for monom, coeff in p.terms():
             i, j = monom[0], monom[1]
             net = [monom[2 + k] - monom[2 + n + k] for k in range(n)]
+            if any(net[k] < 0 for k in ichi):
+                raise ValueError(f"{expr} divides by a piece indicator χ_t: not a piecewise polynomial")
             on = [t for t, k in enumerate(ichi) if net[k]]
             if len(on) > 1:
                 continue
@@ -276,8 +312,18 @@ def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: i
     the constraints are eliminated by static condensation of ∫(Δw)² dA, the minimiser for given corner
     DOFs (``aspect`` = a/b enters Δ = (∂ξξ + (a/b)² ∂ηη)/a²). With the outer trace of w and ∇w fixed by
     the corner DOFs, ∫(w_xx w_yy − w_xy²) dA = ∮ w_x ∂_s w_y ds is fixed as well, so this is also the
-    condensation of the linear Kirchhoff bending energy for every ν: T depends on the geometry only."""
+    condensation of the linear Kirchhoff bending energy for every ν: T depends on the geometry only —
+    on a/b, which is a number here (``aspect``): the element stays valid (C¹) for other rectangles,
+    but is the energy minimiser only for that aspect ratio. (The built-in diagonal split leaves no
+    interior parameter, so none of this applies to it.)"""
     pieces = domain.pieces
+    for tri in pieces:  # the per-segment outer conditions only make the trace the edge's own if …
+        for v in tri:
+            if v not in CORNERS and (v[0] in (0, 1) or v[1] in (0, 1)):
+                raise ValueError(f"sub-triangle vertex {v} lies inside a side of the square: c1_basis imposes the "
+                                 "outer-edge conditions per segment, so interior functions could keep a trace on "
+                                 "that side and neighbours would not match; split with vertices on the sides "
+                                 "only at the corners")
     mons = [XI ** i * ETA ** j for i in range(degree + 1) for j in range(degree + 1 - i)]
     nm = len(mons)
     coef = sp.symbols(f"k0:{nm * len(pieces)}")

@@ -76,7 +76,6 @@ def test_outer_edges_carry_hermite_traces_of_their_two_corners_only():
         t_kind, n_kind = ("w_x", "w_y") if horizontal else ("w_y", "w_x")
         length = a if horizontal else b
         sign = 1 if (Q[0] - P[0]) + (Q[1] - P[1]) > 0 else -1  # orientation of s along the axis
-        t_dir = x if horizontal else y
         n_dir = y if horizontal else x
         seg = _segment(P, Q)
         piece = cf.domain.piece_of((P[0] + Q[0]) / 2, (P[1] + Q[1]) / 2)
@@ -94,7 +93,6 @@ def test_outer_edges_carry_hermite_traces_of_their_two_corners_only():
                 want_v = want_n = 0
             assert sp.expand(value - want_v) == 0, (c, j, value, want_v)
             assert sp.expand(normal - want_n) == 0, (c, j, normal, want_n)
-            assert sp.diff(f, t_dir) is not None
 
 
 def _numeric_nullity(with_outer: bool, with_corners: bool, centre=(0.5, 0.5), seed=0) -> int:
@@ -284,3 +282,35 @@ def test_simply_supported_square_converges_from_above_at_rate_two():
         w_err.append(1 - wc / exact)
     assert 1.8 < math.log2(lam_err[0] / lam_err[1]) < 2.3 and lam_err[1] < 8e-3
     assert 1.8 < math.log2(w_err[0] / w_err[1]) < 2.3 and w_err[1] < 2e-2
+
+
+def test_overlaps_mid_side_vertices_and_non_polynomials_are_refused():
+    with pytest.raises(ValueError, match="overlap|conformingly"):
+        CompositeRectangle((((0, 0), (1, 0), (1, 1)), ((0, 0), (1, 0), (1, 1))))
+    # corners, side midpoints and the centre: a fine domain, but c1_basis's outer conditions per
+    # segment would let interior functions keep a trace on the sides
+    c, mids = ("1/2", "1/2"), [("1/2", 0), (1, "1/2"), ("1/2", 1), (0, "1/2")]
+    eight = []
+    for k in range(4):
+        P, Q, Mk = CORNERS[k], CORNERS[(k + 1) % 4], mids[k]
+        eight += [(P, Mk, c), (Mk, Q, c)]
+    dom = CompositeRectangle(eight)
+    with pytest.raises(ValueError, match="inside a side of the square"):
+        c1_basis(dom)
+    with pytest.raises(ValueError, match="divides by a piece indicator"):
+        cf.domain.integrate(x / cf.domain.chi[0])
+    with pytest.raises(ValueError, match="two coordinates"):
+        CompositeRectangle((((0, 0, 0), (1, 0), (1, 1)),))
+
+
+def test_evaluation_with_numeric_geometry_and_points_a_round_off_outside():
+    f = cf.PROTOTYPE.shape_functions[0]
+    exact = cf.domain.evaluate(f, {x: sp.Rational(1, 2) * a, y: sp.Rational(1, 5) * b})
+    num = cf.domain.evaluate(f, {x: 0.65, y: 0.14, a: 1.3, b: 0.7})
+    assert abs(float(num) - float(exact)) < 1e-14
+    # the compiled shape kernel: a point 1e-17 below the bottom side uses the bottom piece
+    from ancfgen.runtime.element import load_element
+    el = load_element("clough_felippa_quad")
+    pe = np.array([1.3, 0.7, 1.0, 0.3, 0.01, 1.0])
+    on, below = el.shape(np.array([[0.5, 0.0]]), pe), el.shape(np.array([[0.5, -1e-17]]), pe)
+    np.testing.assert_allclose(below, on, atol=1e-12)

@@ -21,8 +21,9 @@ with Clough–Tocher sub-triangles), and says so in ``ELIMINATION``.
 
 The result is C¹ across element edges (w cubic and ∂w/∂n linear along each edge, both fixed by the
 edge's two corners), complete to degree 2 (x²y and xy² have quadratic normal slopes on some edge and
-are excluded), and reproduces the classical reduced Clough–Felippa / Fraeijs de Veubeke quadrilateral
-on rectangles.
+are excluded). On rectangles this is the space of the reduced Fraeijs de Veubeke quadrilateral (C¹
+cubics on the diagonal split with linear normal slopes); it is not compared here with a published
+stiffness matrix — tests/test_clough_felippa.py checks the defining properties directly.
 
 ANCF: per corner [r, r_x, r_y] (9 coordinates, as acm_plate), q node-major; energy ``plate_energy``
 (Green membrane strains, exact curvature n·r_ij). Quadrature per sub-triangle: membrane degree 4
