@@ -8,10 +8,10 @@ Blocks (dense path). At a straight or flat stress-free reference K(q0) and M dec
 the axial and the transverse coordinates of a beam, the in-plane and the out-of-plane ones of a
 plate, share no non-zero entry of K or M. The free coordinates then split into blocks with no
 non-zero entry of |K| + |M| between them (an entry that is exactly 0.0 is absent, every other one
-couples: the connected components of that graph, see _Layout), K φ = ω² M φ is the direct sum of
-one problem per block, and solving those instead of the whole costs ~Σ nᵢ³ instead of n³, with the
-same eigenvalues to round-off. A prestressed or deformed state couples the blocks again: one
-block, the solve of the whole problem. On a freshly built small model the solve's cost is as much
+couples: unions of connected components of that graph, see _Layout), K φ = ω² M φ is the direct
+sum of one problem per block, and solving those instead of the whole costs ~Σ nᵢ³ instead of n³,
+with the same eigenvalues to round-off. A deformed (bent) state couples the blocks again — one
+block, the solve of the whole problem; an axial prestress of a straight beam keeps them apart. On a freshly built small model the solve's cost is as much
 the number of numpy/LAPACK calls as their flops (every first call of a routine runs from cold
 caches), so the bookkeeping is done once per system and the per-call work is a few slices of K.
 """
@@ -265,6 +265,8 @@ def natural_frequencies(system, n_modes: int = 6, q: np.ndarray | None = None, *
     without blocks (for comparison). The sparse path does not split: its cost, the banded
     factorisation and ARPACK's iterations, is ~linear in n, so blocks would save little, and each
     block would need its own n_modes from ARPACK."""
+    if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
+        raise ValueError(f"n_modes = {n_modes!r}: ask for at least one mode (an integer ≥ 1)")
     at_reference = q is None or np.array_equal(np.asarray(q, float), system.q0)
     q = system.q0 if q is None else np.asarray(q, float)
     n = system.free.size

@@ -275,3 +275,12 @@ def test_a_buckled_straight_column_is_refused_as_before():
     for blocks in (True, False):
         with pytest.raises(SingularModelError, match="negative eigenvalue"):
             natural_frequencies(s, 4, q=r.q, blocks=blocks)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True])
+def test_n_modes_must_be_a_positive_integer(bad):
+    m = Model(2)
+    add_beam_line(m, "planar_beam", 4, (0.0, 0.0), (1.0, 0.0), EA=EA, EI=EA / 40.0, rhoA=RHOA)
+    m.clamp(0)
+    with pytest.raises(ValueError, match="at least one mode"):
+        natural_frequencies(m.build(), bad)
