@@ -314,3 +314,41 @@ def test_evaluation_with_numeric_geometry_and_points_a_round_off_outside():
     pe = np.array([1.3, 0.7, 1.0, 0.3, 0.01, 1.0])
     on, below = el.shape(np.array([[0.5, 0.0]]), pe), el.shape(np.array([[0.5, -1e-17]]), pe)
     np.testing.assert_allclose(below, on, atol=1e-12)
+
+
+def test_post_processing_samples_each_piece_with_its_own_polynomial():
+    """Random nodal vectors on a 3 × 2 mesh: the sampled positions (the compiled piecewise shape
+    kernel) equal Σ s_i q_i evaluated with sympy in the piece that contains each sample point (a
+    wrong branch would show: random data is not reproduced by the neighbouring piece's polynomial);
+    plus an affine motion r = F X + c, reproduced exactly."""
+    from ancfgen.runtime.post import reference_points, sample_positions
+    m = Model(3)
+    mesh = add_plate_rectangle(m, "clough_felippa_quad", 3, 2, 1.5, 0.8, E=E, nu=NU, h=H, rhoh=RHO * H)
+    s = m.build()
+    el = mesh.elements.element
+    xi = reference_points(el, 7)
+    q = s.q0 + np.random.default_rng(1).normal(scale=0.1, size=s.n)
+    r = sample_positions(s, q, points=7)
+    a_el, b_el = 1.5 / 3, 0.8 / 2
+    vals = {a: sp.Rational(1, 2), b: sp.Rational(2, 5)}
+    shapes = [f.xreplace(vals) for f in cf.PROTOTYPE.shape_functions]
+    S = np.array([[float(cf.domain.evaluate(f, {x: sp.Rational(int(round(6 * p0)), 6) * vals[a],
+                                                y: sp.Rational(int(round(6 * p1)), 6) * vals[b], **vals}))
+                   for f in shapes] for p0, p1 in xi])  # (points, 12), exact piece per point
+    e = int(mesh.element_grid[1, 2])
+    qe = q[s.sets[0].dof_map[e]].reshape(12, 3)
+    np.testing.assert_allclose(r[e], S @ qe, atol=1e-13)
+    # an affine motion
+    F = np.array([[1.1, 0.2, 0.0], [-0.3, 0.9, 0.1], [0.25, -0.4, 1.0]])
+    c = np.array([0.3, -0.2, 0.5])
+    q = s.q0.copy()
+    for node in range(mesh.grid.size):
+        X = np.array([q[s.index(node, "r", k)] for k in range(3)])
+        for vec, val in (("r", F @ X + c), ("r_x", F[:, 0]), ("r_y", F[:, 1])):
+            for k in range(3):
+                q[s.index(node, vec, k)] = val[k]
+    r = sample_positions(s, q, points=7)
+    for e_row, e_col in np.ndindex(mesh.element_grid.shape):
+        e = mesh.element_grid[e_row, e_col]
+        X = np.column_stack([(e_col + xi[:, 0]) * a_el, (e_row + xi[:, 1]) * b_el, np.zeros(len(xi))])
+        np.testing.assert_allclose(r[e], X @ F.T + c, atol=1e-13)

@@ -152,3 +152,24 @@ def test_default_policy():
     a3 = integrate(s3, 0.02, 1e-3)
     r3 = integrate(s3, 0.02, 1e-3, engine="native", refresh="reference")
     assert np.array_equal(a3.final.q, r3.final.q)
+
+
+@pytest.mark.parametrize("kind, fix_slope", [("pin", False), ("rigid", False), ("pin", True)])
+def test_jointed_double_pendulum_matches_full_newton(kind, fix_slope):
+    """Two beams joined by a pin or a rigid joint (identified coordinates), optionally with one
+    slope component fixed (a vector the rotation tables must leave alone): the co-rotated modified
+    Newton converges to the same trajectory as full Newton (the reference, a different iteration)."""
+    sec = dict(E=0.7e6, A=0.0018, I=1.215e-8, rho=5540.0)
+    m = Model(2)
+    b1 = add_beam_line(m, "planar_beam", 8, (0, 0), (0.6, 0), **sec)
+    b2 = add_beam_line(m, "planar_beam", 8, (0.6, 0), (1.2, 0), **sec)
+    m.joint(b1.last, b2.first, kind)
+    m.pin(b1.first)
+    if fix_slope:
+        m.fix(b2.last, "r_x", (1,))
+    m.add_gravity((0, -9.81))
+    s = m.build()
+    full = integrate(s, 0.3, 1e-3, newton="full", engine="native")
+    rot = integrate(s, 0.3, 1e-3, engine="native", refresh="corotated")
+    assert np.max(np.abs(rot.final.q - full.final.q)) < 1e-7
+    assert rot.factorizations < full.factorizations / 3  # it really is modified Newton
