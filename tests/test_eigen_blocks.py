@@ -166,9 +166,24 @@ def test_singular_block_falls_back_to_the_whole_problem():
     for e in ("left", "right", "bottom", "top"):
         support_edge(m, mesh, e, components=(2,))
     s = m.build()
-    a = natural_frequencies(s, 6)
-    b = natural_frequencies(s, 6, blocks=False)
-    np.testing.assert_allclose(a.omega, b.omega, atol=1e-6 * b.omega.max())
+    outcomes = []
+    real = eigen._block_modes
+
+    def spy(*args, **kwargs):
+        out = real(*args, **kwargs)
+        outcomes.append(out is None)
+        return out
+    eigen._block_modes = spy
+    try:
+        a = natural_frequencies(s, 6)
+    finally:
+        eigen._block_modes = real
+    assert outcomes == [True]  # the block path declined, the whole problem was solved
+    # independent reference: eigh of the direct problem K φ = ω² M φ (M is positive definite; the
+    # three in-plane rigid motions give ω² ≈ 0, hence the absolute tolerance)
+    K, M = dense_problem(s)
+    w2 = np.sort(sla.eigh(K, M, eigvals_only=True))[:6]
+    np.testing.assert_allclose(a.omega**2, np.clip(w2, 0, None), atol=1e-8 * w2.max() + 1e-6)
 
 
 # ---------------------------------------------------------------- exact, not thresholded
