@@ -53,19 +53,31 @@ def step_build() -> list[Row]:
     return rows
 
 
+def _check_one(name: str, seed: int) -> tuple[int, list[str], float]:
+    """(number of checks, ids of the failed ones, seconds) of ``ancfgen check name``."""
+    from ancfgen.generator.check import run_checks, subjects
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as work:
+        checks = [c for subj in subjects(name, None, None, Path(work)) for c in run_checks(subj, seed)]
+    return len(checks), [c.id for c in checks if not c.passed], time.perf_counter() - t0
+
+
 def step_check(names: list[str], seed: int = 1) -> list[Row]:
     """The paper's invariants (``ancfgen check``) on each element: one row per element, listing any
-    check that fails."""
-    from ancfgen.generator.check import run_checks, subjects
+    check that fails. Elements are independent: with several, one forked worker per core."""
+    import multiprocessing
+    import os
+    workers = min(len(names), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
+    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
+            results = list(pool.map(_check_one, names, [seed] * len(names)))
+    else:
+        results = [_check_one(name, seed) for name in names]
     rows = []
-    with tempfile.TemporaryDirectory() as work:
-        for name in names:
-            t0 = time.perf_counter()
-            checks = [c for subj in subjects(name, None, None, Path(work)) for c in run_checks(subj, seed)]
-            failed = [c.id for c in checks if not c.passed]
-            rows.append(Row(f"check {name}: invariants that hold (ancfgen check {name})", len(checks) - len(failed),
-                            len(checks), time.perf_counter() - t0, "checks",
-                            "failed: " + ", ".join(failed) if failed else "all pass", 0.0))
+    for name, (n, failed, dt) in zip(names, results):
+        rows.append(Row(f"check {name}: invariants that hold (ancfgen check {name})", n - len(failed), n, dt,
+                        "checks", "failed: " + ", ".join(failed) if failed else "all pass", 0.0))
     return rows
 
 
