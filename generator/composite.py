@@ -22,7 +22,7 @@ from functools import lru_cache
 import sympy as sp
 from sympy.polys.domains import QQ
 
-from .domain import (QUAD_DIGITS, TRIANGLE_RULES, QuadraturePoint, Rectangle, _laurent_poly, _NotLaurent,
+from .domain import (QUAD_DIGITS, TRIANGLE_RULES, QuadraturePoint, Rectangle,
                      triangle_rule, triangle_rule_degree, x, y)
 
 # The rectangle cut by its two diagonals into four triangles meeting at the centre, in reference
@@ -66,12 +66,11 @@ def _sides(tri, px, py):
 
 
 def _inside(tri, px, py, slack=0):
-    """sympy condition 'point (px, py) lies in the closed triangle' (barycentric coordinates ≥ 0;
+    """sympy condition 'point (px, py) lies in the closed triangle' (every edge function ≥ 0;
     ≥ −slack with a slack, so that a point a round-off outside still counts as inside)."""
-    (x0, y0), (x1, y1), (x2, y2) = tri
     conds = []
-    for (ax, ay), (bx, by) in (((x1, y1), (x2, y2)), ((x2, y2), (x0, y0)), ((x0, y0), (x1, y1))):
-        side = sp.expand((bx - ax) * (py - ay) - (by - ay) * (px - ax))  # ≥ 0: left of the edge (counter-clockwise)
+    for side in _sides(tri, px, py):
+        side = sp.expand(side)
         if side.free_symbols:  # integer coefficients with no common factor, for a readable condition in C
             side = sp.Poly(side, *sorted(side.free_symbols, key=lambda s: s.name)).primitive()[1].as_expr()
         conds.append(side >= -slack)
@@ -115,6 +114,7 @@ class CompositeRectangle(Rectangle):
                 if u != t and all(s > 0 for s in _sides(other, *g)):
                     raise ValueError(f"sub-triangles {t} and {u} overlap")
         self.chi = sp.symbols(f"chi1:{len(self.pieces) + 1}", real=True)
+        self.indicators = self.chi  # Rectangle.integrate then works piece by piece (_moment)
         self.internal_symbols = self.chi
         self.extra_symbols = self.chi  # allowed in shape functions (Prototype.validate)
         self.local_coordinates = self.chi
@@ -191,38 +191,22 @@ class CompositeRectangle(Rectangle):
                 return e
         return sp.Integer(0)
 
-    def integrate(self, expr):
-        """Exact Σ_t ∫_{T_t} p_t dx dy: ∫_{T_t} x^i y^j = a^(i+1) b^(j+1) ∫_{T_t} ξ^i η^j dξ dη (a
-        χ-free monomial counts on every piece, one with χ_t on piece t, one with two χ's nowhere)."""
-        expr = sp.sympify(expr)
-        syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b} | set(self.chi), key=lambda s: s.name))
-        try:
-            p = _laurent_poly(expr, syms)
-        except _NotLaurent:  # e.g. square roots of parameters: piece by piece with sympy
-            return self._integrate_fallback(expr)
-        n, ia, ib = len(syms), syms.index(self.a), syms.index(self.b)
+    # integrate: Rectangle's exact monomial loop, with the moments of the pieces (below)
+    def _moment(self, expr, i, j, net, syms):
+        """∫_{T_t} ξ^i η^j dξ dη for a monomial with χ_t (∫_{T_t} x^i y^j = a^(i+1) b^(j+1) × this); a
+        χ-free monomial counts on every piece, one with two different χ's nowhere. Clears the χ
+        exponents in ``net``."""
         ichi = [syms.index(c) for c in self.chi]
-        acc: dict[tuple[int, ...], object] = {}
-        for monom, coeff in p.terms():
-            i, j = monom[0], monom[1]
-            net = [monom[2 + k] - monom[2 + n + k] for k in range(n)]
-            if any(net[k] < 0 for k in ichi):
-                raise ValueError(f"{expr} divides by a piece indicator χ_t: not a piecewise polynomial")
-            on = [t for t, k in enumerate(ichi) if net[k]]
-            if len(on) > 1:
-                continue
-            for k in ichi:
-                net[k] = 0
-            moment = sum((_moment(tri, i, j) for tri in self.pieces), sp.Integer(0)) if not on \
-                else _moment(self.pieces[on[0]], i, j)
-            if moment == 0:
-                continue
-            net[ia] += i + 1
-            net[ib] += j + 1
-            key = tuple(net)
-            acc[key] = acc.get(key, QQ(0)) + coeff * QQ(int(moment.p), int(moment.q))
-        return sp.Add(*[sp.Rational(int(c.numerator), int(c.denominator)) * sp.Mul(*[s ** e for s, e in zip(syms, key)])
-                        for key, c in sorted(acc.items()) if c])
+        if any(net[k] < 0 for k in ichi):
+            raise ValueError(f"{expr} divides by a piece indicator χ_t: not a piecewise polynomial")
+        on = [t for t, k in enumerate(ichi) if net[k]]
+        for k in ichi:
+            net[k] = 0
+        if len(on) > 1:
+            return None
+        m = sum((_moment(tri, i, j) for tri in self.pieces), sp.Integer(0)) if not on \
+            else _moment(self.pieces[on[0]], i, j)
+        return QQ(int(m.p), int(m.q))
 
     def _integrate_fallback(self, expr):
         out = sp.Integer(0)
@@ -335,18 +319,10 @@ def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: i
             d = P[owners[0]] - P[owners[1]]
             for e in (d, sp.diff(d, XI), sp.diff(d, ETA)):
                 eqs += _on_line(e, A, B)
-        elif len(owners) == 1:
-            if A[0] == B[0] and A[0] in (0, 1):
-                dn = sp.diff(P[owners[0]], XI)
-            elif A[1] == B[1] and A[1] in (0, 1):
-                dn = sp.diff(P[owners[0]], ETA)
-            else:
-                raise ValueError(f"edge {A}–{B} of piece {owners[0]} lies inside the square but belongs to one "
-                                 "piece only: the sub-triangles do not tile the square conformingly")
+        else:  # an outer edge (CompositeRectangle checked the tiling): on x = const or y = const
+            dn = sp.diff(P[owners[0]], XI if A[0] == B[0] else ETA)
             cs = _on_line(dn, A, B)[::-1]  # ascending powers of s
             eqs += cs[normal_slope_degree + 1:]
-        else:
-            raise ValueError(f"edge {A}–{B} is shared by {len(owners)} sub-triangles")
     Amat = sp.Matrix([[sp.diff(e, c) for c in coef] for e in eqs if e != 0])
     Z = sp.Matrix.hstack(*Amat.nullspace())  # coefficients of the constrained space, one column each
     rank = len(coef) - Z.cols

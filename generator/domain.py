@@ -160,22 +160,36 @@ class Rectangle(Domain):
         exact and ~100× faster than ``sp.integrate`` for 16 × 16 plate matrices; anything else falls
         back to ``sp.integrate``."""
         expr = sp.sympify(expr)
-        syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b}, key=lambda s: s.name))
+        syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b} | set(self.indicators),
+                            key=lambda s: s.name))
         try:
             p = _laurent_poly(expr, syms)
         except _NotLaurent:
-            return sp.integrate(sp.expand(expr), (x, 0, self.a), (y, 0, self.b))
+            return self._integrate_fallback(expr)
         n, ia, ib = len(syms), syms.index(self.a), syms.index(self.b)
         acc: dict[tuple[int, ...], object] = {}  # net exponents of syms → QQ coefficient
         for monom, coeff in p.terms():
             i, j = monom[0], monom[1]
             net = [monom[2 + k] - monom[2 + n + k] for k in range(n)]
+            moment = self._moment(expr, i, j, net, syms)  # may clear the indicators' exponents in net
+            if not moment:
+                continue
             net[ia] += i + 1
             net[ib] += j + 1
             key = tuple(net)
-            acc[key] = acc.get(key, QQ(0)) + coeff / QQ((i + 1) * (j + 1))
+            acc[key] = acc.get(key, QQ(0)) + coeff * moment
         return sp.Add(*[sp.Rational(int(c.numerator), int(c.denominator)) * sp.Mul(*[s ** e for s, e in zip(syms, key)])
                         for key, c in sorted(acc.items()) if c])
+
+    # piecewise subclasses (composite.CompositeRectangle) integrate per piece through these two
+    indicators: tuple = ()
+
+    def _moment(self, expr, i: int, j: int, net: list, syms: tuple):
+        """∫∫ ξ^i η^j dξ dη over the unit square, as a QQ."""
+        return QQ(1, (i + 1) * (j + 1))
+
+    def _integrate_fallback(self, expr):
+        return sp.integrate(sp.expand(expr), (x, 0, self.a), (y, 0, self.b))
 
     def to_material(self, reference):
         return {x: self.a * reference[0], y: self.b * reference[1]}
