@@ -64,16 +64,9 @@ def _check_one(name: str, seed: int) -> tuple[int, list[str], float]:
 
 def step_check(names: list[str], seed: int = 1) -> list[Row]:
     """The paper's invariants (``ancfgen check``) on each element: one row per element, listing any
-    check that fails. Elements are independent: with several, one forked worker per core."""
-    import multiprocessing
-    import os
-    workers = min(len(names), len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1)
-    if workers > 1 and "fork" in multiprocessing.get_all_start_methods():
-        from concurrent.futures import ProcessPoolExecutor
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork")) as pool:
-            results = list(pool.map(_check_one, names, [seed] * len(names)))
-    else:
-        results = [_check_one(name, seed) for name in names]
+    check that fails. Elements are independent: one forked worker per core."""
+    from ancfgen.generator.pipeline import run_in_workers
+    results = run_in_workers(_check_one, [(name, seed) for name in names])
     rows = []
     for name, (n, failed, dt) in zip(names, results):
         rows.append(Row(f"check {name}: invariants that hold (ancfgen check {name})", n - len(failed), n, dt,

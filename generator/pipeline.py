@@ -45,30 +45,17 @@ def write(gen: Generated, out_root: str | Path) -> Path:
     return publish(gen.rendered, out_root)
 
 
-# What forked workers inherit instead of receiving it pickled: the (spec, source) jobs, the CSE
-# backend and the progress callback (any callable, lambdas too). It must be set before the pool
-# forks its workers, and is cleared when generate_many returns.
-_SHARED: dict = {}
-
-
 class WorkerError(RuntimeError):
-    """An element failed in a worker process with an exception that cannot be sent back as it is;
-    the message carries its type, text and the worker's traceback."""
+    """A job failed in a worker process with an exception that cannot be sent back as it is; the
+    message carries its type, text and the worker's traceback."""
 
 
-def _generate_job(k: int) -> tuple[RenderedElement, float]:
-    spec, src = _SHARED["jobs"][k]
-    t0 = time.perf_counter()
-    g = generate(spec, src, _SHARED["progress"], cse=_SHARED["cse"])
-    return g.rendered, time.perf_counter() - t0
-
-
-def _worker_job(k: int):
-    """_generate_job in a worker: ("ok", result) or ("error", an exception the parent can unpickle)."""
+def _worker_call(fn: Callable, args: tuple):
+    """fn(*args) in a worker: ("ok", result) or ("error", an exception the parent can unpickle)."""
     import pickle
     import traceback
     try:
-        return "ok", _generate_job(k)
+        return "ok", fn(*args)
     except BaseException as exc:  # noqa: BLE001 — everything goes back to the parent, which re-raises
         try:
             pickle.loads(pickle.dumps(exc))
@@ -86,30 +73,20 @@ def _cpu_count() -> int:
         return os.cpu_count() or 1
 
 
-def generate_many(jobs: list[tuple[ElementSpec, str]], workers: int | None = None,
-                  progress: Callable[[str], None] | None = None, cse: str = "sympy") -> list[tuple[RenderedElement, float]]:
-    """(rendered element, seconds) for each (spec, source), in the order given; nothing is written.
-    Elements are independent, so several are generated in forked worker processes (default: one per
-    available core; ``workers=1``: in this process). The files do not depend on the number of
-    workers. The first failure is raised as soon as it happens; the other workers are stopped."""
+def run_in_workers(fn: Callable, args: list[tuple], workers: int | None = None,
+                   order: list[int] | None = None) -> list:
+    """[fn(*a) for a in args], in forked worker processes (default: one per available core; in this
+    process when one is enough or fork is unavailable). ``fn`` must be a module-level function;
+    its arguments and results are pickled, what it reads from module state is inherited by the
+    fork. ``order``: the submission order (the longest jobs first). The first failure is raised as
+    soon as it happens and the other workers are stopped."""
     import multiprocessing
-    n = min(len(jobs), workers or _cpu_count())
-    _SHARED.update(jobs=list(jobs), cse=cse, progress=progress)
-    try:
-        if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-            return [_generate_job(k) for k in range(len(jobs))]
-        return _in_workers(jobs, n)
-    finally:
-        _SHARED.clear()
-
-
-def _in_workers(jobs, n: int):
-    import multiprocessing
+    n = min(len(args), workers or _cpu_count())
+    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [fn(*a) for a in args]
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    # the most expensive first (the plates), so the last job to finish is a short one
-    order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].prototype.n * jobs[k][0].m)
     pool = ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("fork"))
-    futures = {pool.submit(_worker_job, k): k for k in order}
+    futures = {pool.submit(_worker_call, fn, args[k]): k for k in (order or range(len(args)))}
     results: dict = {}
     try:
         pending = set(futures)
@@ -121,10 +98,38 @@ def _in_workers(jobs, n: int):
                     raise payload
                 results[futures[f]] = payload
     except BaseException:
-        # stop now rather than after the running elements (plates take seconds to minutes)
+        # stop now rather than after the running jobs (plates take seconds to minutes)
         for proc in list(getattr(pool, "_processes", {}).values()):
             proc.terminate()
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown()
-    return [results[k] for k in range(len(jobs))]
+    return [results[k] for k in range(len(args))]
+
+
+# What forked generation workers inherit instead of receiving it pickled: the (spec, source) jobs,
+# the CSE backend and the progress callback (any callable, lambdas too). Set before the workers
+# fork, cleared when generate_many returns.
+_SHARED: dict = {}
+
+
+def _generate_job(k: int) -> tuple[RenderedElement, float]:
+    spec, src = _SHARED["jobs"][k]
+    t0 = time.perf_counter()
+    g = generate(spec, src, _SHARED["progress"], cse=_SHARED["cse"])
+    return g.rendered, time.perf_counter() - t0
+
+
+def generate_many(jobs: list[tuple[ElementSpec, str]], workers: int | None = None,
+                  progress: Callable[[str], None] | None = None, cse: str = "sympy") -> list[tuple[RenderedElement, float]]:
+    """(rendered element, seconds) for each (spec, source), in the order given; nothing is written.
+    Elements are independent, so several are generated in forked worker processes
+    (``run_in_workers``; ``workers=1``: in this process). The files do not depend on the number of
+    workers."""
+    _SHARED.update(jobs=list(jobs), cse=cse, progress=progress)
+    try:
+        # the most expensive first (the plates), so the last job to finish is a short one
+        order = sorted(range(len(jobs)), key=lambda k: -jobs[k][0].prototype.n * jobs[k][0].m)
+        return run_in_workers(_generate_job, [(k,) for k in range(len(jobs))], workers, order)
+    finally:
+        _SHARED.clear()
