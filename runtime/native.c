@@ -96,6 +96,14 @@ typedef struct {
     const int32_t *rot_node;  /* (rot_npair): the node (row of rot_src) whose rotation applies */
     double *rot_ref;      /* (rot_nnode, 2) work: r_x of each node at the factorisation */
     double *rot_cs;       /* (rot_nnode, 2) work: cos, sin of each node's rotation since then */
+    /* symmetric positive definite iteration matrices: LDLᵀ (native.py sets use_ldl when kl = ku) */
+    int use_ldl;          /* factorise by LDLᵀ (no pivoting) first, by the pivoted LU only if that fails */
+    int fact_kind;        /* what the last successful factorisation left: 0 LU in ab, 1 LDLᵀ in lb */
+    int ldl;              /* rows of lb: kl + 1 */
+    double *lb;           /* (ldl, nf) LDLᵀ factor by columns: lb[j ldl] = 1/d_j, lb[r + j ldl] = L(j + r, j) */
+    int64_t n_ldlt, n_lu; /* statistics: factorisations done by LDLᵀ, by the LU */
+    int nmd;              /* diagonals of M that are not identically zero ... */
+    int32_t *mdr;         /* ... (kl + ku + 1): their offsets r (M(i, i − kl + r)), Mdia rows 0 … nmd − 1 */
 } anc_sys;
 
 typedef struct {
@@ -148,37 +156,28 @@ static int imax(int a, int b) { return a > b ? a : b; }
 
 /* ------------------------------------------------------------------ element sets */
 
-static void gather(const anc_set *s, const double *q, int e_begin, int e_end)
-{
-    const int nd = s->ndof;
-    const int64_t *restrict dof = s->dof;
-    double *restrict qe = s->qe;
-    for (long k = (long)e_begin * nd; k < (long)e_end * nd; ++k)
-        qe[k] = q[dof[k]];
-}
-
-static void scatter_force(const anc_set *s, double *f, int e_begin, int e_end)
-{
-    const int nd = s->ndof;
-    const int64_t *restrict dof = s->dof;
-    const double *restrict fe = s->fe;
-    for (long k = (long)e_begin * nd; k < (long)e_end * nd; ++k)
-        f[dof[k]] += fe[k];
-}
-
-/* f = ∂U/∂q over all n coordinates; U (if not NULL) = strain energy. Returns 0. */
+/* f = ∂U/∂q over all n coordinates; U (if not NULL) = strain energy. Returns 0. The elements go
+ * through the kernels S->block at a time, gathered into and scattered from the first rows of
+ * qe, fe, so those stay in L1 and the pass streams only q, f and the element tables. */
 int anc_eval_force(anc_sys *S, const double *q, double *f, double *U)
 {
     memset(f, 0, sizeof(double) * (size_t)S->n);
     double W = 0.0;
     for (int si = 0; si < S->nsets; ++si) {
         const anc_set *s = &S->sets[si];
-        gather(s, q, 0, s->nel);
-        ((anc_force_fn)s->force)(s->nel, s->qe, s->e0, s->par, s->fe);
-        scatter_force(s, f, 0, s->nel);
-        if (U) {
-            ((anc_energy_fn)s->energy)(s->nel, s->qe, s->e0, s->par, s->We);
-            for (int e = 0; e < s->nel; ++e) W += s->We[e];
+        const int nd = s->ndof;
+        double *restrict qe = s->qe, *restrict fe = s->fe;
+        for (int e0 = 0; e0 < s->nel; e0 += S->block) {
+            const int nb = imin(S->block, s->nel - e0);
+            const int64_t *restrict dof = s->dof + (long)e0 * nd;
+            const double *e0p = s->e0 + (long)e0 * s->nmeas, *parp = s->par + (long)e0 * s->npar;
+            for (long k = 0; k < (long)nb * nd; ++k) qe[k] = q[dof[k]];
+            ((anc_force_fn)s->force)(nb, qe, e0p, parp, fe);
+            for (long k = 0; k < (long)nb * nd; ++k) f[dof[k]] += fe[k];
+            if (U) {
+                ((anc_energy_fn)s->energy)(nb, qe, e0p, parp, s->We);
+                for (int e = 0; e < nb; ++e) W += s->We[e];
+            }
         }
     }
     if (U) *U = W;
@@ -266,43 +265,44 @@ int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double c
  * the same code with run-time kl, ku. */
 
 /* The mass matrix by diagonals: Mdia[r nf + i] = M(i, i − kl + r), r = 0 … kl + ku (zero
- * outside the matrix), so y = M x is kl + ku + 1 contiguous multiply-adds over a block of rows
- * against the zero-padded x (xpad[kl + j] = x_j): vectorisable, no store-to-load chains. */
+ * outside the matrix), so y = M x is one contiguous multiply-add per diagonal over a block of
+ * rows against the zero-padded x (xpad[kl + j] = x_j): vectorisable, no store-to-load chains.
+ * Only the diagonals that are not identically zero are kept (S->mdr, S->nmd): M = M_FEM ⊗ I
+ * couples equal components only, so with the components of each nodal vector interleaved in the
+ * band order every odd offset is empty (planar beam: 7 of 15 diagonals remain). */
 void anc_prepare(anc_sys *S)
 {
     const int n = S->nf, kl = S->kl, ku = S->ku, ldab = S->ldab, kv = kl + ku, w = kl + ku + 1;
-    for (int r = 0; r < w; ++r)
+    S->nmd = 0;
+    for (int r = 0; r < w; ++r) {
+        double *restrict d = S->Mdia + (long)S->nmd * n;
+        int any = 0;
         for (int i = 0; i < n; ++i) {
             const int j = i - kl + r;
-            S->Mdia[(long)r * n + i] = (j >= 0 && j < n) ? S->Mb[kv + i - j + (long)j * ldab] : 0.0;
+            d[i] = (j >= 0 && j < n) ? S->Mb[kv + i - j + (long)j * ldab] : 0.0;
+            any |= d[i] != 0.0;
         }
+        if (any) S->mdr[S->nmd++] = r;
+    }
     memset(S->xpad, 0, sizeof(double) * (size_t)(n + kl + ku));
     S->xb = S->xpad + kl;
-}
-
-ANC_INLINE void matvec_impl(const int n, const int kl, const int ku, const double *restrict D,
-                            const double *restrict xpad, double *restrict y)
-{
-    const int w = kl + ku + 1;
-    for (int i0 = 0; i0 < n; i0 += 512) {  /* row blocks: y stays in L1 across the diagonals */
-        const int m = imin(512, n - i0);
-        double *restrict yy = y + i0;
-        const double *restrict d0 = D + i0, *restrict x0 = xpad + i0;
-        for (int i = 0; i < m; ++i) yy[i] = d0[i] * x0[i];
-        for (int r = 1; r < w; ++r) {
-            const double *restrict d = D + (long)r * n + i0, *restrict x = xpad + i0 + r;
-            for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
-        }
-    }
 }
 
 /* y = M xb (xb = S->xb, band order). */
 void anc_mass_matvec(const anc_sys *S, double *y)
 {
-    const int n = S->nf, kl = S->kl, ku = S->ku;
-    if (kl == 7 && ku == 7) matvec_impl(n, 7, 7, S->Mdia, S->xpad, y);
-    else if (kl == 11 && ku == 11) matvec_impl(n, 11, 11, S->Mdia, S->xpad, y);
-    else matvec_impl(n, kl, ku, S->Mdia, S->xpad, y);
+    const int n = S->nf, nmd = S->nmd;
+    const double *restrict D = S->Mdia, *restrict xpad = S->xpad;
+    const int32_t *restrict mdr = S->mdr;
+    for (int i0 = 0; i0 < n; i0 += 512) {  /* row blocks: y stays in L1 across the diagonals */
+        const int m = imin(512, n - i0);
+        double *restrict yy = y + i0;
+        for (int i = 0; i < m; ++i) yy[i] = 0.0;
+        for (int k = 0; k < nmd; ++k) {
+            const double *restrict d = D + (long)k * n + i0, *restrict x = xpad + i0 + mdr[k];
+            for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
+        }
+    }
 }
 
 static double dot(int n, const double *x, const double *y)
@@ -399,47 +399,166 @@ static int finish_factor(anc_sys *S)
 
 /* LU of S->ab in place (see the header), then the pivot test. Returns ANC_OK, ANC_SINGULAR
  * (S->n_bad, S->bad set) or ANC_NONFINITE. */
-int anc_factor(anc_sys *S)
+static int lu_factor(anc_sys *S)
 {
     const int n = S->nf, kl = S->kl, ku = S->ku;
-    S->fact_valid = 0;
     if (kl == 7 && ku == 7) factor_impl(n, 7, 7, S->ab, S->ipiv, S->dinv);
     else if (kl == 11 && ku == 11) factor_impl(n, 11, 11, S->ab, S->ipiv, S->dinv);
     else factor_impl(n, kl, ku, S->ab, S->ipiv, S->dinv);
+    S->fact_kind = 0;
+    S->n_lu++;
     return finish_factor(S);
+}
+
+/* ------------------------------------------------------------------ LDLᵀ */
+
+/* The iteration matrices of the Newton loops, cK·K(q) + cM·M and K(q), are symmetric (K is the
+ * Hessian of the strain energy, M = M_FEM ⊗ I) and, away from an instability, positive
+ * definite. Then A = L D Lᵀ without pivoting is stable and keeps the band: L has kl
+ * sub-diagonals and no fill, so lb stores kl + 1 numbers per column (one 64-byte line for the
+ * planar beam) where the pivoted LU needs 2 kl + ku + 1 (its U gets kl + ku super-diagonals),
+ * and the substitutions, which every modified-Newton iteration streams through, read a third
+ * of the data with two thirds of the flops. Positive definiteness is tested on the way: every
+ * d_j must be positive and pass the LU's relative pivot test. Otherwise the pivoted LU
+ * factorises the same matrix, which the LDLᵀ reads from ab without overwriting it. */
+
+/* lb column c ← the lower band of ab's column c: A(c + r, c), r = 0 … kd (zero past the end). */
+ANC_INLINE void ldl_load(const int n, const int kd, const int ldab, const int ldl, const double *restrict ab,
+                         double *restrict lb, const int c)
+{
+    const double *restrict a = ab + (long)c * ldab + 2 * kd;  /* a[r] = A(c + r, c), kv = 2 kd */
+    double *restrict l = lb + (long)c * ldl;
+    const int m = imin(kd, n - 1 - c);
+    for (int r = 0; r <= m; ++r) l[r] = a[r];
+    for (int r = m + 1; r <= kd; ++r) l[r] = 0.0;
+}
+
+/* Step j of the right-looking LDLᵀ on lb: d_j = A(j, j), L(j + r, j) = A(j + r, j) / d_j, and
+ * the update A(j + r, j + c) −= L(j + r, j) d_j L(j + c, j) of the next kd columns; column j
+ * becomes (1/d_j, L(j + 1, j), …). Returns d_j; one that is not positive stops (not SPD). */
+ANC_INLINE double ldl_step(const int n, const int kd, const int ldl, double *restrict lb, const int j)
+{
+    double *restrict col = lb + (long)j * ldl;
+    const double d = col[0];
+    if (!(d > 0.0)) return d;
+    const double rd = 1.0 / d;
+    const int m = imin(kd, n - 1 - j);
+    if (m == kd) {  /* constant trip counts */
+        for (int c = 1; c <= kd; ++c) {
+            const double lc = col[c] * rd;
+            double *restrict cc = lb + (long)(j + c) * ldl - c;  /* cc[r] = A(j + r, j + c), r ≥ c */
+            for (int r = c; r <= kd; ++r) cc[r] -= col[r] * lc;
+            col[c] = lc;
+        }
+    } else {
+        for (int c = 1; c <= m; ++c) {
+            const double lc = col[c] * rd;
+            double *restrict cc = lb + (long)(j + c) * ldl - c;
+            for (int r = c; r <= m; ++r) cc[r] -= col[r] * lc;
+            col[c] = lc;
+        }
+    }
+    col[0] = rd;
+    return d;
+}
+
+/* LDLᵀ of ab's matrix into lb (ab unchanged), d_j in S->dinv. Returns 1 if every d_j > 0. */
+ANC_INLINE int ldl_factor_impl(anc_sys *S, const int kd)
+{
+    const int n = S->nf, ldab = S->ldab, ldl = S->ldl;
+    int cload = 0;
+    for (int j = 0; j < n; ++j) {
+        for (const int need = imin(n, j + kd + 1); cload < need; ++cload)
+            ldl_load(n, kd, ldab, ldl, S->ab, S->lb, cload);
+        const double d = ldl_step(n, kd, ldl, S->lb, j);
+        S->dinv[j] = d;
+        if (!(d > 0.0)) return 0;
+    }
+    return 1;
+}
+
+/* After an LDLᵀ attempt (ok: every d_j > 0, in S->dinv): accept it if the d_j also pass the
+ * pivot test of finish_factor, else factorise ab by the pivoted LU (which reports a singular
+ * matrix). Returns as anc_factor. */
+static int ldl_finish(anc_sys *S, int ok)
+{
+    const int n = S->nf;
+    const double *restrict d = S->dinv;
+    double dmax = 0.0;
+    for (int j = 0; ok && j < n; ++j) {
+        if (!isfinite(d[j])) ok = 0;
+        else if (d[j] > dmax) dmax = d[j];
+    }
+    const double tol = S->pivot_tol * (dmax > 1e-300 ? dmax : 1e-300);
+    for (int j = 0; ok && j < n; ++j)
+        if (d[j] <= tol) ok = 0;
+    if (!ok) return lu_factor(S);
+    S->fact_kind = 1;
+    S->n_ldlt++;
+    S->n_bad = 0;
+    return ANC_OK;
+}
+
+/* Factorisation of S->ab: LDLᵀ into lb when S->use_ldl and the matrix is positive definite
+ * (ab kept), else the pivoted LU in place. Returns ANC_OK, ANC_SINGULAR (S->n_bad, S->bad set)
+ * or ANC_NONFINITE. */
+int anc_factor(anc_sys *S)
+{
+    const int kd = S->kl;
+    S->fact_valid = 0;
+    if (!S->use_ldl) return lu_factor(S);
+    int ok;
+    if (kd == 7) ok = ldl_factor_impl(S, 7);
+    else if (kd == 11) ok = ldl_factor_impl(S, 11);
+    else ok = ldl_factor_impl(S, kd);
+    return ldl_finish(S, ok);
 }
 
 /* Assembly interleaved with the factorisation (a frontal scheme): the element blocks are
  * assembled in order of their first band row, each just before the elimination reaches it,
- * and every ab column is initialised (cM · M) just before its first use. Step j needs rows
- * j … j + kl complete, i.e. every element whose first row is ≤ j + kl; an element assembled
- * earlier than that only touches rows and columns no elimination step has reached yet, so the
- * result is the LU of the same matrix as anc_eval_tangent + anc_factor. The working set is a
- * window of ~kl + ku columns and one element block, so the cost per element does not grow when
- * the band outgrows the caches. */
-ANC_INLINE void tangent_factor_impl(anc_sys *S, const int kl, const int ku, const double *q, double *f,
-                                    double cK, double cM)
+ * and every ab column is initialised (cM · M) just before its first use. Elimination step j
+ * needs rows j … j + kl complete, i.e. every element whose first row is ≤ j + kl; an element
+ * assembled earlier than that only touches rows and columns no elimination step has reached
+ * yet, so the result is the factorisation of the same matrix as anc_eval_tangent + anc_factor.
+ * The working set is a window of ~kl + ku columns and one element block, so the cost per
+ * element does not grow when the band outgrows the caches. */
+
+/* Assemble every element block not yet assembled whose first band row is ≤ lim (ab columns
+ * initialised first, up to *cinit). */
+static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q, double *f, double cK, double cM)
 {
     const int n = S->nf;
     int32_t *kpos = S->kpos;
-    int cinit = 0, ju = 0;
-    S->ab[(long)S->ldab * n] = 0.0;  /* dummy slot */
-    memset(f, 0, sizeof(double) * (size_t)S->n);
-    for (int si = 0; si < S->nsets; ++si) kpos[si] = 0;
-    for (int j = 0; j <= n; ++j) {
-        const int lim = j < n ? j + kl : INT32_MAX;  /* j = n: whatever is left (e.g. all-fixed elements) */
-        for (int si = 0; si < S->nsets; ++si) {
-            const anc_set *s = &S->sets[si];
-            while (kpos[si] < s->nel && s->emin[kpos[si]] <= lim) {
-                const int k0 = kpos[si], k1 = imin(s->nel, k0 + S->block);
-                int cmax = -1;
-                for (int k = k0; k < k1; ++k) cmax = imax(cmax, s->emax[k]);
-                const int upto = imin(n, cmax + 1);
-                if (upto > cinit) { init_columns(S, cinit, upto, cM); cinit = upto; }
-                jac_block(S, s, k0, k1, q, f, cK);
-                kpos[si] = k1;
-            }
+    for (int si = 0; si < S->nsets; ++si) {
+        const anc_set *s = &S->sets[si];
+        while (kpos[si] < s->nel && s->emin[kpos[si]] <= lim) {
+            const int k0 = kpos[si], k1 = imin(s->nel, k0 + S->block);
+            int cmax = -1;
+            for (int k = k0; k < k1; ++k) cmax = imax(cmax, s->emax[k]);
+            const int upto = imin(n, cmax + 1);
+            if (upto > *cinit) { init_columns(S, *cinit, upto, cM); *cinit = upto; }
+            jac_block(S, s, k0, k1, q, f, cK);
+            kpos[si] = k1;
         }
+    }
+}
+
+static void assemble_start(anc_sys *S, double *f)
+{
+    S->ab[(long)S->ldab * S->nf] = 0.0;  /* dummy slot */
+    memset(f, 0, sizeof(double) * (size_t)S->n);
+    for (int si = 0; si < S->nsets; ++si) S->kpos[si] = 0;
+}
+
+/* The pivoted LU, interleaved (ab overwritten by the factors). */
+ANC_INLINE void tangent_lu_impl(anc_sys *S, const int kl, const int ku, const double *q, double *f,
+                                double cK, double cM)
+{
+    const int n = S->nf;
+    int cinit = 0, ju = 0;
+    assemble_start(S, f);
+    for (int j = 0; j <= n; ++j) {
+        assemble_upto(S, j < n ? j + kl : INT32_MAX, &cinit, q, f, cK, cM);  /* j = n: the rest (all-fixed elements) */
         if (j == n) break;
         const int need = imin(n, j + kl + ku + 1);
         if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
@@ -447,16 +566,77 @@ ANC_INLINE void tangent_factor_impl(anc_sys *S, const int kl, const int ku, cons
     }
 }
 
-/* f(q) and the LU of cK·K(q) + cM·M in one pass (see tangent_factor_impl), then the pivot test.
- * Returns as anc_factor. */
+/* The LDLᵀ, interleaved (ab keeps the assembled matrix for the LU fallback). Returns 1 if every
+ * d_j > 0. After a non-positive d_j only the assembly goes on. */
+ANC_INLINE int tangent_ldl_impl(anc_sys *S, const int kd, const double *q, double *f, double cK, double cM)
+{
+    const int n = S->nf, ldab = S->ldab, ldl = S->ldl;
+    int cinit = 0, cload = 0, ok = 1;
+    assemble_start(S, f);
+    for (int j = 0; j <= n; ++j) {
+        assemble_upto(S, j < n ? j + kd : INT32_MAX, &cinit, q, f, cK, cM);
+        if (j == n) break;
+        if (!ok) continue;
+        const int need = imin(n, j + kd + 1);
+        if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
+        for (; cload < need; ++cload) ldl_load(n, kd, ldab, ldl, S->ab, S->lb, cload);
+        const double d = ldl_step(n, kd, ldl, S->lb, j);
+        S->dinv[j] = d;
+        if (!(d > 0.0)) ok = 0;
+    }
+    if (cinit < n) init_columns(S, cinit, n, cM);  /* columns no element reached, for the LU */
+    return ok;
+}
+
+/* f(q) and the factorisation of cK·K(q) + cM·M in one pass (see tangent_lu_impl,
+ * tangent_ldl_impl), then the pivot test. Returns as anc_factor. */
 int anc_tangent_factor(anc_sys *S, const double *q, double *f, double cK, double cM)
 {
     const int kl = S->kl, ku = S->ku;
     S->fact_valid = 0;
-    if (kl == 7 && ku == 7) tangent_factor_impl(S, 7, 7, q, f, cK, cM);
-    else if (kl == 11 && ku == 11) tangent_factor_impl(S, 11, 11, q, f, cK, cM);
-    else tangent_factor_impl(S, kl, ku, q, f, cK, cM);
+    if (S->use_ldl) {
+        int ok;
+        if (kl == 7) ok = tangent_ldl_impl(S, 7, q, f, cK, cM);
+        else if (kl == 11) ok = tangent_ldl_impl(S, 11, q, f, cK, cM);
+        else ok = tangent_ldl_impl(S, kl, q, f, cK, cM);
+        return ldl_finish(S, ok);
+    }
+    if (kl == 7 && ku == 7) tangent_lu_impl(S, 7, 7, q, f, cK, cM);
+    else if (kl == 11 && ku == 11) tangent_lu_impl(S, 11, 11, q, f, cK, cM);
+    else tangent_lu_impl(S, kl, ku, q, f, cK, cM);
+    S->fact_kind = 0;
+    S->n_lu++;
     return finish_factor(S);
+}
+
+/* Solve L D Lᵀ x = b in place: forward by columns of L, then x_j = y_j / d_j − Σ_r L(j + r, j)
+ * x_{j + r} (a dot product with column j). */
+ANC_INLINE void ldl_solve_impl(const int n, const int kd, const int ldl, const double *restrict lb,
+                               double *restrict b)
+{
+    int j = 0;
+    for (; j < n - kd; ++j) {
+        const double *restrict col = lb + (long)j * ldl;
+        const double bj = b[j];
+        for (int r = 1; r <= kd; ++r) b[j + r] -= col[r] * bj;
+    }
+    for (; j < n; ++j) {
+        const double *restrict col = lb + (long)j * ldl;
+        const double bj = b[j];
+        for (int r = 1; r < n - j; ++r) b[j + r] -= col[r] * bj;
+    }
+    for (j = n - 1; j >= 0 && j >= n - kd; --j) {
+        const double *restrict col = lb + (long)j * ldl;
+        double s = b[j] * col[0];
+        for (int r = 1; r < n - j; ++r) s -= col[r] * b[j + r];
+        b[j] = s;
+    }
+    for (; j >= 0; --j) {
+        const double *restrict col = lb + (long)j * ldl;
+        double s = 0.0;
+        for (int r = kd; r >= 2; --r) s += col[r] * b[j + r];
+        b[j] = (b[j] * col[0] - s) - col[1] * b[j + 1];  /* x_{j+1}, just computed, enters last */
+    }
 }
 
 ANC_INLINE void solve_impl(const int n, const int kl, const int ku, const double *restrict ab,
@@ -501,6 +681,12 @@ ANC_INLINE void solve_impl(const int n, const int kl, const int ku, const double
 void anc_solve(anc_sys *S, double *b)
 {
     const int n = S->nf, kl = S->kl, ku = S->ku;
+    if (S->fact_kind == 1) {
+        if (kl == 7) ldl_solve_impl(n, 7, 8, S->lb, b);
+        else if (kl == 11) ldl_solve_impl(n, 11, 12, S->lb, b);
+        else ldl_solve_impl(n, kl, S->ldl, S->lb, b);
+        return;
+    }
     if (kl == 7 && ku == 7) solve_impl(n, 7, 7, S->ab, S->ipiv, S->dinv, b);
     else if (kl == 11 && ku == 11) solve_impl(n, 11, 11, S->ab, S->ipiv, S->dinv, b);
     else solve_impl(n, kl, ku, S->ab, S->ipiv, S->dinv, b);

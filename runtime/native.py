@@ -193,6 +193,11 @@ class _Context:
         S.f = ptr(np.zeros(system.n))
         S.rb, S.yb, S.dinv = (ptr(np.zeros(max(nf, 1))) for _ in range(3))
         S.Mdia = ptr(np.zeros(max(nf, 1) * (p.kl + p.ku + 1)))
+        S.mdr = ptr(np.zeros(p.kl + p.ku + 1, np.int32), "int32_t")
+        # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
+        # to 64 bytes so that a planar-beam column (8 numbers) is one cache line
+        S.use_ldl, S.ldl, S.fact_kind = int(p.kl == p.ku), p.kl + 1, 0
+        S.lb = ptr(self._aligned(max(nf, 1) * (p.kl + 1)))
         S.xpad = ptr(np.zeros(max(nf, 1) + p.kl + p.ku))
         S.kpos = ptr(np.zeros(max(len(system.sets), 1), np.int32), "int32_t")
         S.pivot_tol = linsolve.PIVOT_TOL
@@ -242,6 +247,13 @@ class _Context:
         S.rot_cs = ptr(np.zeros(2 * max(nn, 1)))
         S.rot_nnode, S.rot_npair = nn, npair
         self.rot_ready = True
+
+    @staticmethod
+    def _aligned(size: int, align: int = 64) -> np.ndarray:
+        """A zero float64 array of ``size`` entries whose data starts on an ``align``-byte boundary."""
+        raw = np.zeros(size + align // 8)
+        k = (-raw.ctypes.data % align) // 8
+        return raw[k:k + size]
 
     @staticmethod
     def _f64(a: np.ndarray) -> np.ndarray:
