@@ -4,21 +4,28 @@
  * (flags -O2 … -std=c99 -Wall -Werror, plus -O3 for this file). The Python versions in
  * runtime/static.py and runtime/dynamic.py are the readable reference; this file implements the
  * same equations, predictor and convergence tests, with every per-iteration step (gather,
- * element kernels, scatter, band assembly, banded LU, substitution, vector updates, energies)
- * done here. Status codes: ANC_OK, ANC_CHUNK (call again), ANC_NOCONV, ANC_SINGULAR (S->bad:
- * band columns of the tiny pivots), ANC_NONFINITE.
+ * element kernels, scatter, band assembly, band factorisation, substitution, vector updates,
+ * energies) done here. Status codes: ANC_OK, ANC_CHUNK (call again), ANC_NOCONV, ANC_SINGULAR
+ * (S->bad: band columns of the tiny pivots), ANC_NONFINITE.
  *
  * Element kernels are called through function pointers handed over as uintptr_t (from
  * ffi_el.addressof(lib_el, symbol)); each element set has its dof map, reference measures e0,
- * parameters, band positions and work buffers; Jacobians are evaluated S->block elements per
- * kernel call, so the element-matrix buffer stays in L1 whatever n is.
+ * parameters, band positions and work buffers; kernels are called on S->block elements at a
+ * time, so the element buffers stay in L1 whatever n is.
  *
- * Storage. The reduced (free-coordinate) matrix lives in LAPACK band storage for dgbtrf:
+ * Storage. The reduced (free-coordinate) matrix is assembled in LAPACK band storage for dgbtrf:
  * column-major, ldab = 2 kl + ku + 1 rows, entry A(i, j) at ab[kl + ku + i − j + j·ldab]; the
- * first kl rows hold the fill-in of the factorisation. Band row i is free coordinate bandg[i]
- * (the pattern's ordering). Element matrices are scattered with the pattern's precomputed
- * positions (one per entry; dropped entries point at the dummy slot ab[ldab·nf]). The mass
- * matrix (system.M_data, same storage) is also kept by diagonals for the products M·x.
+ * first kl rows hold the fill-in of the LU. Band row i is free coordinate bandg[i] (the
+ * pattern's ordering). Element matrices are scattered with the pattern's precomputed positions
+ * (one per entry; dropped entries point at the dummy slot ab[ldab·nf]). The mass matrix
+ * (system.M_data, same storage) is also kept by its non-empty diagonals for the products M·x.
+ *
+ * Factorisation. The iteration matrices are symmetric (cK·K + cM·M, K a Hessian), so when
+ * kl = ku (S->use_ldl) they are first factorised as L D Lᵀ without pivoting (ldl_step), into a
+ * separate compact band lb of kl + 1 rows, ab left intact; that succeeds exactly when the
+ * matrix is numerically positive definite (every d_j > 0 and above the pivot test below), the
+ * normal case of a time step and of a stable equilibrium. Otherwise (an indefinite tangent
+ * past a limit point, a singular model) the pivoted LU factorises ab:
  *
  * Banded LU (eliminate / factor_impl): right-looking Gaussian elimination with partial (row)
  * pivoting, the algorithm of LAPACK's unblocked dgbtf2. For column j the pivot is the entry of
@@ -30,14 +37,15 @@
  * every |U_jj| is compared with PIVOT_TOL · max |U_jj| (the test of runtime/linsolve.py) and
  * 1/U_jj is stored for the substitutions. solve_impl is dgbtrs without transposition: row swaps
  * with forward elimination by L, then column-oriented back substitution with U. Cost:
- * factorisation ≈ 2 nf kl (kl + ku) flops, substitution ≈ 2 nf (2 kl + ku). The routines are
- * instantiated with compile-time bandwidths for kl = ku = 7 (planar beam) and 11 (spatial
- * cable) and generically otherwise.
+ * factorisation ≈ 2 nf kl (kl + ku) flops, substitution ≈ 2 nf (2 kl + ku); LDLᵀ ≈ nf kl² and
+ * 4 nf kl, and its substitutions stream 8 numbers per column instead of 22 (planar beam). The
+ * routines are instantiated with compile-time bandwidths for kl = ku = 7 (planar beam) and 11
+ * (spatial cable) and generically otherwise.
  *
- * In the Newton loops the assembly is interleaved with the elimination (tangent_factor_impl, a
- * frontal pass): element blocks are assembled in order of their first band row just before the
- * elimination reaches them, so the working set is a window of ~kl + ku columns and the cost per
- * element stays flat when the band outgrows the caches.
+ * In the Newton loops the assembly is interleaved with the factorisation (tangent_ldl_impl,
+ * tangent_lu_impl, a frontal pass): element blocks are assembled in order of their first band
+ * row just before the elimination reaches them, so the working set is a window of ~kl + ku
+ * columns and the cost per element stays flat when the band outgrows the caches.
  *
  * Everything between BEGIN CDEF and END CDEF is also the cffi cdef (native.py extracts it), so
  * it may contain only typedefs and prototypes.

@@ -3,8 +3,9 @@
 Same equations, predictor, convergence tests and (by default) refresh policy as the readable
 Python versions (``static.newton``, ``dynamic.integrate``); the element kernels are called from C
 through function pointers, the iteration matrix is assembled in the pattern's LAPACK band
-storage and factorised by native.c's own banded LU with partial pivoting, with the assembly
-interleaved with the elimination (a frontal pass whose working set stays in cache). Only banded
+storage and factorised by native.c's own band LDLᵀ when it is positive definite (the normal
+case: the matrices are symmetric), else by its banded LU with partial pivoting, with the
+assembly interleaved with the elimination (a frontal pass whose working set stays in cache). Only banded
 patterns are supported (``pattern.banded``); ``engine='auto'`` falls back to Python otherwise,
 and when the engine cannot be built.
 
@@ -52,7 +53,7 @@ _SOURCE = Path(__file__).with_name("native.c")
 # loops unroll and vectorise; at n = 64 the factorisation takes 7.2 µs instead of 13.9 µs and a
 # substitution 2.4 µs instead of 3.5 µs. Part of the cache key, like every flag.
 EXTRA_FLAGS: tuple[str, ...] = ("-O3",)
-BLOCK = 32  # elements per Jacobian-kernel call: the element matrices of a block stay in cache
+BLOCK = 32  # elements per kernel call: the element matrices and vectors of a block stay in cache
 # Steps per C call: with an output file or a progress bar (rows and the bar are updated between
 # calls), and otherwise (a few ms of C at n = 1, so Ctrl-C is honoured; < 1 % overhead).
 CHUNK_STEPS = 1000
