@@ -59,6 +59,8 @@ typedef struct {
     int nel, ndof, nmeas, npar;
     const int64_t *dof;   /* (nel, ndof): global coordinate of each local coordinate */
     const int32_t *pos;   /* (nel, ndof, ndof): band position of each element-matrix entry */
+    const int32_t *lpos;  /* (nel, ndof, ndof): position in lb of each entry on or below the diagonal
+                             (band row ≥ band column), others at the dummy slot lb[ldl·nf] */
     const double *e0;     /* (nel, nmeas) reference measures */
     const double *par;    /* (nel, npar) parameters */
     double *qe, *fe;      /* (nel, ndof) work: gathered coordinates, element forces */
@@ -108,7 +110,8 @@ typedef struct {
     int use_ldl;          /* factorise by LDLᵀ (no pivoting) first, by the pivoted LU only if that fails */
     int fact_kind;        /* what the last successful factorisation left: 0 LU in ab, 1 LDLᵀ in lb */
     int ldl;              /* rows of lb: kl + 1 */
-    double *lb;           /* (ldl, nf) LDLᵀ factor by columns: lb[j ldl] = 1/d_j, lb[r + j ldl] = L(j + r, j) */
+    double *lb;           /* (ldl nf + 1) LDLᵀ factor by columns: lb[j ldl] = 1/d_j, lb[r + j ldl] = L(j + r, j) */
+    double *Ml;           /* (ldl nf) M in the layout of lb: Ml[r + j ldl] = M(j + r, j) (anc_prepare) */
     int64_t n_ldlt, n_lu; /* statistics: factorisations done by LDLᵀ, by the LU */
     int nmd;              /* diagonals of M that are not identically zero ... */
     int32_t *mdr;         /* ... (kl + ku + 1): their offsets r (M(i, i − kl + r)), Mdia rows 0 … nmd − 1 */
@@ -193,11 +196,14 @@ int anc_eval_force(anc_sys *S, const double *q, double *f, double *U)
 }
 
 /* Elements k0 … k1 − 1 (in the set's processing order) of set s at q: Jacobian kernel on the
- * block, f += element forces, ab += cK · element matrices (through the band positions). */
-static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double *q, double *f, double cK)
+ * block, f += element forces, ab += cK · element matrices (through the band positions pos), or
+ * (lower ≠ 0) lb += cK · their entries on and below the diagonal (through lpos). */
+static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double *q, double *f, double cK,
+                      int lower)
 {
     const int nd = s->ndof, nd2 = s->ndof * s->ndof, nb = k1 - k0;
-    double *restrict qe = s->qe, *restrict fe = s->fe, *restrict ab = S->ab;
+    double *restrict qe = s->qe, *restrict fe = s->fe, *restrict ab = lower ? S->lb : S->ab;
+    const int32_t *const positions = lower ? s->lpos : s->pos;
     const double *e0p, *parp;
     const int32_t *order = s->order;
     if (order) {
@@ -220,7 +226,7 @@ static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double
     for (int b = 0; b < nb; ++b) {
         const long e = order ? order[k0 + b] : k0 + b;
         const int64_t *restrict dof = s->dof + e * nd;
-        const int32_t *restrict pos = s->pos + e * nd2;
+        const int32_t *restrict pos = positions + e * nd2;
         const double *restrict fb = fe + (long)b * nd, *restrict Kb = Ke + (long)b * nd2;
         for (int i = 0; i < nd; ++i) f[dof[i]] += fb[i];
         if (cK == 1.0)
@@ -253,7 +259,7 @@ int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double c
     for (int si = 0; si < S->nsets; ++si) {
         const anc_set *s = &S->sets[si];
         for (int k0 = 0; k0 < s->nel; k0 += S->block)
-            jac_block(S, s, k0, imin(s->nel, k0 + S->block), q, f, cK);
+            jac_block(S, s, k0, imin(s->nel, k0 + S->block), q, f, cK, 0);
     }
     S->fact_valid = 0;
     return 0;
@@ -294,6 +300,10 @@ void anc_prepare(anc_sys *S)
     }
     memset(S->xpad, 0, sizeof(double) * (size_t)(n + kl + ku));
     S->xb = S->xpad + kl;
+    if (S->use_ldl)  /* M's lower band in the layout of lb, for the direct LDLᵀ assembly */
+        for (int j = 0; j < n; ++j)
+            for (int r = 0; r < S->ldl; ++r)
+                S->Ml[(long)j * S->ldl + r] = j + r < n ? S->Mb[kv + r + (long)j * ldab] : 0.0;
 }
 
 /* y = M xb (xb = S->xb, band order). */
@@ -485,26 +495,24 @@ ANC_INLINE int ldl_factor_impl(anc_sys *S, const int kd)
     return 1;
 }
 
-/* After an LDLᵀ attempt (ok: every d_j > 0, in S->dinv): accept it if the d_j also pass the
- * pivot test of finish_factor, else factorise ab by the pivoted LU (which reports a singular
- * matrix). Returns as anc_factor. */
-static int ldl_finish(anc_sys *S, int ok)
+/* After an LDLᵀ that ran to the end (every d_j > 0, in S->dinv): accept it (fact_kind 1) if the
+ * d_j are finite and pass the pivot test of finish_factor. Returns 1 if accepted. */
+static int ldl_accept(anc_sys *S)
 {
     const int n = S->nf;
     const double *restrict d = S->dinv;
     double dmax = 0.0;
-    for (int j = 0; ok && j < n; ++j) {
-        if (!isfinite(d[j])) ok = 0;
-        else if (d[j] > dmax) dmax = d[j];
+    for (int j = 0; j < n; ++j) {
+        if (!isfinite(d[j])) return 0;
+        if (d[j] > dmax) dmax = d[j];
     }
     const double tol = S->pivot_tol * (dmax > 1e-300 ? dmax : 1e-300);
-    for (int j = 0; ok && j < n; ++j)
-        if (d[j] <= tol) ok = 0;
-    if (!ok) return lu_factor(S);
+    for (int j = 0; j < n; ++j)
+        if (d[j] <= tol) return 0;
     S->fact_kind = 1;
     S->n_ldlt++;
     S->n_bad = 0;
-    return ANC_OK;
+    return 1;
 }
 
 /* Factorisation of S->ab: LDLᵀ into lb when S->use_ldl and the matrix is positive definite
@@ -519,7 +527,7 @@ int anc_factor(anc_sys *S)
     if (kd == 7) ok = ldl_factor_impl(S, 7);
     else if (kd == 11) ok = ldl_factor_impl(S, 11);
     else ok = ldl_factor_impl(S, kd);
-    return ldl_finish(S, ok);
+    return ok && ldl_accept(S) ? ANC_OK : lu_factor(S);  /* the LDLᵀ leaves ab as it was */
 }
 
 /* Assembly interleaved with the factorisation (a frontal scheme): the element blocks are
@@ -531,9 +539,23 @@ int anc_factor(anc_sys *S)
  * The working set is a window of ~kl + ku columns and one element block, so the cost per
  * element does not grow when the band outgrows the caches. */
 
-/* Assemble every element block not yet assembled whose first band row is ≤ lim (ab columns
- * initialised first, up to *cinit). */
-static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q, double *f, double cK, double cM)
+/* lb columns c0 … c1 − 1 ← cM · M's lower band (cM = 0: zero). */
+static void init_lower(anc_sys *S, int c0, int c1, double cM)
+{
+    if (c1 <= c0) return;
+    const long a = (long)c0 * S->ldl, b = (long)c1 * S->ldl;
+    double *restrict lb = S->lb;
+    const double *restrict Ml = S->Ml;
+    if (cM != 0.0)
+        for (long k = a; k < b; ++k) lb[k] = cM * Ml[k];
+    else
+        memset(lb + a, 0, sizeof(double) * (size_t)(b - a));
+}
+
+/* Assemble every element block not yet assembled whose first band row is ≤ lim, into ab or
+ * (lower ≠ 0) into lb, initialising the columns first (up to *cinit). */
+static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q, double *f, double cK, double cM,
+                          int lower)
 {
     const int n = S->nf;
     int32_t *kpos = S->kpos;
@@ -544,8 +566,12 @@ static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q
             int cmax = -1;
             for (int k = k0; k < k1; ++k) cmax = imax(cmax, s->emax[k]);
             const int upto = imin(n, cmax + 1);
-            if (upto > *cinit) { init_columns(S, *cinit, upto, cM); *cinit = upto; }
-            jac_block(S, s, k0, k1, q, f, cK);
+            if (upto > *cinit) {
+                if (lower) init_lower(S, *cinit, upto, cM);
+                else init_columns(S, *cinit, upto, cM);
+                *cinit = upto;
+            }
+            jac_block(S, s, k0, k1, q, f, cK, lower);
             kpos[si] = k1;
         }
     }
@@ -553,7 +579,8 @@ static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q
 
 static void assemble_start(anc_sys *S, double *f)
 {
-    S->ab[(long)S->ldab * S->nf] = 0.0;  /* dummy slot */
+    S->ab[(long)S->ldab * S->nf] = 0.0;  /* dummy slots */
+    if (S->use_ldl) S->lb[(long)S->ldl * S->nf] = 0.0;
     memset(f, 0, sizeof(double) * (size_t)S->n);
     for (int si = 0; si < S->nsets; ++si) S->kpos[si] = 0;
 }
@@ -566,7 +593,7 @@ ANC_INLINE void tangent_lu_impl(anc_sys *S, const int kl, const int ku, const do
     int cinit = 0, ju = 0;
     assemble_start(S, f);
     for (int j = 0; j <= n; ++j) {
-        assemble_upto(S, j < n ? j + kl : INT32_MAX, &cinit, q, f, cK, cM);  /* j = n: the rest (all-fixed elements) */
+        assemble_upto(S, j < n ? j + kl : INT32_MAX, &cinit, q, f, cK, cM, 0);  /* j = n: the rest (all-fixed elements) */
         if (j == n) break;
         const int need = imin(n, j + kl + ku + 1);
         if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
@@ -574,26 +601,25 @@ ANC_INLINE void tangent_lu_impl(anc_sys *S, const int kl, const int ku, const do
     }
 }
 
-/* The LDLᵀ, interleaved (ab keeps the assembled matrix for the LU fallback). Returns 1 if every
- * d_j > 0. After a non-positive d_j only the assembly goes on. */
+/* The LDLᵀ, interleaved, assembled straight into lb (the lower band: K is symmetric), so that a
+ * factorisation streams kl + 1 numbers per column instead of ab's 2 kl + ku + 1. Returns 1 if
+ * every d_j > 0; at the first d_j that is not, it stops (the caller assembles ab afresh for the
+ * LU). */
 ANC_INLINE int tangent_ldl_impl(anc_sys *S, const int kd, const double *q, double *f, double cK, double cM)
 {
-    const int n = S->nf, ldab = S->ldab, ldl = S->ldl;
-    int cinit = 0, cload = 0, ok = 1;
+    const int n = S->nf, ldl = S->ldl;
+    int cinit = 0;
     assemble_start(S, f);
     for (int j = 0; j <= n; ++j) {
-        assemble_upto(S, j < n ? j + kd : INT32_MAX, &cinit, q, f, cK, cM);
+        assemble_upto(S, j < n ? j + kd : INT32_MAX, &cinit, q, f, cK, cM, 1);
         if (j == n) break;
-        if (!ok) continue;
         const int need = imin(n, j + kd + 1);
-        if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
-        for (; cload < need; ++cload) ldl_load(n, kd, ldab, ldl, S->ab, S->lb, cload);
+        if (need > cinit) { init_lower(S, cinit, need, cM); cinit = need; }
         const double d = ldl_step(n, kd, ldl, S->lb, j);
         S->dinv[j] = d;
-        if (!(d > 0.0)) ok = 0;
+        if (!(d > 0.0)) return 0;
     }
-    if (cinit < n) init_columns(S, cinit, n, cM);  /* columns no element reached, for the LU */
-    return ok;
+    return 1;
 }
 
 /* f(q) and the factorisation of cK·K(q) + cM·M in one pass (see tangent_lu_impl,
@@ -607,7 +633,10 @@ int anc_tangent_factor(anc_sys *S, const double *q, double *f, double cK, double
         if (kl == 7) ok = tangent_ldl_impl(S, 7, q, f, cK, cM);
         else if (kl == 11) ok = tangent_ldl_impl(S, 11, q, f, cK, cM);
         else ok = tangent_ldl_impl(S, kl, q, f, cK, cM);
-        return ldl_finish(S, ok);
+        if (ok && ldl_accept(S)) return ANC_OK;
+        /* not positive definite (rare: past a limit point, or singular): assemble ab, pivoted LU */
+        anc_eval_tangent(S, q, f, cK, cM);
+        return lu_factor(S);
     }
     if (kl == 7 && ku == 7) tangent_lu_impl(S, 7, 7, q, f, cK, cM);
     else if (kl == 11 && ku == 11) tangent_lu_impl(S, 11, 11, q, f, cK, cM);

@@ -148,6 +148,7 @@ class _Context:
 
         self.ptr = ptr
         self.sets = ffi.new("anc_set[]", len(system.sets))
+        nf_ = p.n
         for k, s in enumerate(system.sets):
             el, sc = s.el, self.sets[k]
             sc.nel, sc.ndof = s.n, el.ndof
@@ -171,6 +172,14 @@ class _Context:
             emin = np.where(band >= 0, band, np.iinfo(np.int64).max).min(axis=1) if s.n else np.zeros(0, np.int64)
             emin = np.where((band >= 0).any(axis=1), emin, -1) if s.n else emin
             emax = band.max(axis=1) if s.n else np.zeros(0, np.int64)
+            # positions in lb (the LDLᵀ's lower band) of the entries with band row ≥ band column
+            bi, bj = np.repeat(band, el.ndof, axis=1), np.tile(band, (1, el.ndof))
+            low = (bi >= 0) & (bj >= 0) & (bi >= bj)
+            ldl = p.kl + 1
+            lpos = np.where(low, (bi - bj) + bj * ldl, ldl * nf_).astype(np.int64)
+            if lpos.size and int(lpos.max()) >= 2**31 - 1:
+                raise ValueError("band storage too large for 32-bit positions")
+            sc.lpos = ptr(np.ascontiguousarray(lpos.reshape(pos.shape), dtype=np.int32), "int32_t")
             order = np.argsort(emin, kind="stable")
             sc.order = ffi.NULL if np.array_equal(order, np.arange(s.n)) else ptr(order.astype(np.int32), "int32_t")
             sc.emin = ptr(np.ascontiguousarray(emin[order], dtype=np.int32) if s.n else np.zeros(1, np.int32), "int32_t")
@@ -198,7 +207,8 @@ class _Context:
         # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
         # to 64 bytes so that a planar-beam column (8 numbers) is one cache line
         S.use_ldl, S.ldl, S.fact_kind = int(p.kl == p.ku), p.kl + 1, 0
-        S.lb = ptr(self._aligned(max(nf, 1) * (p.kl + 1)))
+        S.lb = ptr(self._aligned(max(nf, 1) * (p.kl + 1) + 1))  # + the dummy slot
+        S.Ml = ptr(np.zeros(max(nf, 1) * (p.kl + 1)))
         S.xpad = ptr(np.zeros(max(nf, 1) + p.kl + p.ku))
         S.kpos = ptr(np.zeros(max(len(system.sets), 1), np.int32), "int32_t")
         S.pivot_tol = linsolve.PIVOT_TOL

@@ -1,6 +1,7 @@
 """The native engine's band LDLᵀ (runtime/native.c): symmetric positive definite iteration
-matrices are factorised without pivoting, anything else by the pivoted LU; both are checked
-against numpy's dense solve of the same assembled matrix, and M·x against the dense mass matrix."""
+matrices are assembled straight into the lower band and factorised without pivoting, anything
+else is assembled afresh and factorised by the pivoted LU; both are checked against numpy's dense
+solve of the same assembled matrix, and M·x against the dense mass matrix."""
 from __future__ import annotations
 
 import numpy as np
@@ -103,8 +104,12 @@ def test_indefinite_matrix_falls_back_to_the_pivoted_lu(name):
     A = K - c * M
     assert np.linalg.eigvalsh(A).min() < 0 < np.linalg.eigvalsh(A).max()
     n_lu = int(B.S.n_lu)
+    f[:] = np.nan
     assert B.lib.anc_tangent_factor(B.S, B.P(q), B.P(f), 1.0, -c) == native.OK
     assert B.S.fact_kind == 0 and B.S.n_lu == n_lu + 1
+    f_ref = np.zeros(B.s.n)
+    B.lib.anc_eval_force(B.S, B.P(q), B.P(f_ref), B.ffi.NULL)
+    assert np.allclose(f, f_ref, rtol=0, atol=1e-12 * max(np.abs(f_ref).max(), 1.0))  # the LU pass redid f
     b = np.random.default_rng(2).standard_normal(B.p.n)
     x = b.copy()
     B.lib.anc_solve(B.S, B.P(x))
