@@ -283,36 +283,42 @@ def main(argv=None) -> int:
 def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 4096), t_end: float = 0.2,
                     policies=("reference", "corotated")) -> dict:
     """Cost per dynamic step of the modified-Newton refresh policies on the flexible pendulum
-    (t = 0 … t_end, h = 1e-3), n = 64 … 4096: per n, one warm-up each, then ``reps`` rounds with the
-    policies interleaved (order alternating); medians, the exponent of a log–log fit over n, the
+    (t = 0 … t_end, h = 1e-3), n = 64 … 4096: one warm-up each, then ``reps`` rounds over every n
+    (order alternating; n < 1024 repeated 1024/n times per round), the policies interleaved;
+    medians, the exponent of a log–log fit over n, the
     iterations and refactorisations per step, and the accuracy against full Newton (tip position,
     energy drift)."""
     print(f"refresh scaling: pendulum ({element}), modified Newton, t = 0 … {t_end:g} s, h = 1e-3, "
-          f"{reps} interleaved rounds per n (more for small n), load {os.getloadavg()[0]:.2f}")
+          f"{reps} rounds over all n (more runs for small n), load {os.getloadavg()[0]:.2f}")
     print(f"{'n':>5} {'refresh':<11} {'ms/step':>9} {'min':>9} {'ns/el/step':>11} {'it/step':>8} {'fact/step':>9} "
           f"{'|tip − full|':>12} {'ΔE':>9} {'ΔE full':>9}")
     out_rows, per = [], {p: [] for p in policies}
+    systems = {n: pendulum(n, element) for n in ns}
+    runs = {(n, p): (lambda n=n, p=p: integrate(systems[n][0], t_end, 1e-3, rho_inf=0.9, outputs=systems[n][1],
+                                                engine="native", refresh=p))
+            for n in ns for p in policies}
+    res = {key: fn() for key, fn in runs.items()}  # warm-up (context, rotation tables)
+    ts = {key: [] for key in runs}
+    # rounds over all n (order alternating), so that a slow spell of the machine falls on every n
+    # alike; small n repeated within a round (more samples where a run is short)
+    for i in range(reps):
+        for n in (ns if i % 2 == 0 else ns[::-1]):
+            for j in range(max(1, 1024 // n)):
+                for p in (policies if (i + j) % 2 == 0 else policies[::-1]):
+                    t0 = time.perf_counter()
+                    res[n, p] = runs[n, p]()
+                    ts[n, p].append(time.perf_counter() - t0)
     for n in ns:
-        s, out = pendulum(n, element)
-        k = max(reps, int(reps * 1024 / n)) if n < 1024 else reps
-        run = {p: (lambda p=p: integrate(s, t_end, 1e-3, rho_inf=0.9, outputs=out, engine="native", refresh=p))
-               for p in policies}
-        res = {p: run[p]() for p in policies}  # warm-up (context, rotation tables)
-        ts = {p: [] for p in policies}
-        for i in range(k):
-            for p in (policies if i % 2 == 0 else policies[::-1]):
-                t0 = time.perf_counter()
-                res[p] = run[p]()
-                ts[p].append(time.perf_counter() - t0)
+        s, out = systems[n]
         full = integrate(s, t_end, 1e-3, rho_inf=0.9, newton="full", outputs=out, engine="native")
         tipf = full.final.q[out]
         for p in policies:
-            r = res[p]
-            med, mn = statistics.median(ts[p]) / r.steps, min(ts[p]) / r.steps
+            r = res[n, p]
+            med, mn = statistics.median(ts[n, p]) / r.steps, min(ts[n, p]) / r.steps
             per[p].append(med)
             dtip = float(np.max(np.abs(r.final.q[out] - tipf)))
             row = dict(n=n, refresh=p, element=element, ms_per_step=med * 1e3, min_ms_per_step=mn * 1e3,
-                       ns_per_element_step=med / n * 1e9, rounds=k, it_per_step=r.newton_iterations / r.steps,
+                       ns_per_element_step=med / n * 1e9, runs=len(ts[n, p]), it_per_step=r.newton_iterations / r.steps,
                        fact_per_step=r.factorizations / r.steps, tip=r.final.q[out].tolist(), tip_full=tipf.tolist(),
                        tip_diff_full=dtip, energy_drift=r.energy_drift(), energy_drift_full=full.energy_drift())
             out_rows.append(row)

@@ -521,52 +521,67 @@ def scaling(reps: int, ns=(64, 256, 1024, 4096), t_dyn: float = 0.2, with_exudyn
     """Cost per static Newton iteration and per dynamic step against n, fitted exponents.
 
     Static: the gravity cantilever, repeated solves on one system (anc_static_warm). Dynamic: the pendulum over the first ``t_dyn`` seconds (the same
-    window for every n; at n = 4096 the 1 s run does not finish, see the README). ancfgen runs are
-    repeated ``reps`` times on a freshly built system (median), Exudyn once per n (interleaved)."""
+    window for every n). ancfgen: ``reps`` rounds, each running every n once (order alternating), a
+    freshly built system per dynamic run; the median per n, the exponent of the medians (judged),
+    of the minima, and of each round. Exudyn once per n."""
     out: dict[str, Any] = dict(ns=list(ns), t_dyn=t_dyn, series={})
 
     def series(name, xs, ys, ys_min=None, extra=None):
         fit = bench_runtime.fit_exponent(xs, ys) if len(xs) >= 2 else float("nan")
         fit_min = bench_runtime.fit_exponent(xs, ys_min) if ys_min and len(xs) >= 2 else None
         out["series"][name] = dict(n=list(xs), per_unit_s=list(ys), exponent=fit, exponent_min=fit_min, **(extra or {}))
+        rf = (extra or {}).get("exponent_rounds")
         log(f"  {name:<44} exponent {fit:.3f}" + (f" (from minima {fit_min:.3f})" if fit_min is not None else "")
+            + (f" (rounds: median {statistics.median(rf):.3f}, {min(rf):.3f}–{max(rf):.3f})" if rf else "")
             + "; " + ", ".join(f"{x}: {y * 1e6:.1f} µs ({y / x * 1e9:.0f} ns/el)" for x, y in zip(xs, ys)))
 
+    def interleaved(runs: dict) -> tuple[dict, list[float]]:
+        """``reps`` rounds, each timing every n once (order alternating), so that a slow spell of
+        the machine falls on all sizes alike instead of on one; per n the timings, and the
+        exponent of each round."""
+        for fn in runs.values():
+            fn()  # warm-up: build, compile, the native context
+        ts = {n: [] for n in runs}
+        round_fit = []
+        for i in range(reps):
+            order = list(runs) if i % 2 == 0 else list(runs)[::-1]
+            this = {}
+            for n in order:
+                t, r = runs[n]()
+                ts[n].append((t, r))
+                this[n] = t / _units(r)
+            round_fit.append(bench_runtime.fit_exponent(list(runs), [this[n] for n in runs]))
+        return ts, round_fit
+
+    def _units(r) -> int:
+        return r["iterations"] if isinstance(r, dict) else r.steps
+
     for element in (GI, PAPER):
-        med, mn, counts = [], [], []
-        for n in ns:
-            run = anc_static_warm(n, element)
-            ts, its = [], 0
-            for _ in range(reps):
-                t, r = run()
-                ts.append(t)
-                its = r["iterations"]
-            med.append(statistics.median(ts) / its)
-            mn.append(min(ts) / its)
-            counts.append(its)
-        series(f"ancfgen {element} static per iteration", ns, med, mn, dict(iterations=counts))
+        ts, rf = interleaved({n: anc_static_warm(n, element) for n in ns})
+        med = [statistics.median(t / _units(r) for t, r in ts[n]) for n in ns]
+        mn = [min(t / _units(r) for t, r in ts[n]) for n in ns]
+        series(f"ancfgen {element} static per iteration", ns, med, mn,
+               dict(iterations=[_units(ts[n][-1][1]) for n in ns], exponent_rounds=rf))
     # (Newton, refresh rule, elements): the runtime's defaults (modified: co-rotated; full) on both
     # elements, the older modified-Newton rules on planar_beam_gi for comparison
     variants = [("modified", "corotated", (GI, PAPER)), ("modified", "reference", (GI,)),
                 ("modified", "contraction", (GI,)), ("full", "reference", (GI, PAPER))]
+
+    def pendulum_run(n, element, newton, refresh):
+        def run():  # a freshly built system each time, as in the side-by-side rows
+            s, o = bench_runtime.pendulum(n, element)
+            return _timed(lambda: integrate(s, t_dyn, H, rho_inf=RHO_INF, newton=newton, outputs=o, refresh=refresh))
+        return run
+
     for newton, refresh, elements in variants:
         for element in elements:
-            med, mn, its, facts = [], [], [], []
-            for n in ns:
-                s, o = bench_runtime.pendulum(n, element)
-                fn = (lambda: integrate(s, t_dyn, H, rho_inf=RHO_INF, newton=newton, outputs=o, refresh=refresh))
-                fn()
-                ts = []
-                for _ in range(reps):
-                    s, o = bench_runtime.pendulum(n, element)
-                    t, r = _timed(fn)
-                    ts.append(t)
-                med.append(statistics.median(ts) / r.steps)
-                mn.append(min(ts) / r.steps)
-                its.append(r.newton_iterations / r.steps)
-                facts.append(r.factorizations / r.steps)
+            ts, rf = interleaved({n: pendulum_run(n, element, newton, refresh) for n in ns})
+            last = [ts[n][-1][1] for n in ns]
+            med = [statistics.median(t for t, _ in ts[n]) / r.steps for n, r in zip(ns, last)]
+            mn = [min(t for t, _ in ts[n]) / r.steps for n, r in zip(ns, last)]
             series(f"ancfgen {element} dynamic {newton} ({refresh}) per step", ns, med, mn,
-                   dict(iterations_per_step=its, factorizations_per_step=facts))
+                   dict(iterations_per_step=[r.newton_iterations / r.steps for r in last],
+                        factorizations_per_step=[r.factorizations / r.steps for r in last], exponent_rounds=rf))
     if with_exudyn:
         per_it = []
         for n in ns:
