@@ -115,6 +115,7 @@ typedef struct {
     int64_t n_ldlt, n_lu; /* statistics: factorisations done by LDLᵀ, by the LU */
     int nmd;              /* diagonals of M that are not identically zero ... */
     int32_t *mdr;         /* ... (kl + ku + 1): their offsets r (M(i, i − kl + r)), Mdia rows 0 … nmd − 1 */
+    double *pc, *ac, *rc; /* (nf) work of anc_dyn_run: the parts of the residual fixed within a step */
 } anc_sys;
 
 typedef struct {
@@ -320,6 +321,27 @@ void anc_mass_matvec(const anc_sys *S, double *y)
             const double *restrict d = D + (long)k * n + i0, *restrict x = xpad + i0 + mdr[k];
             for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
         }
+    }
+}
+
+/* The generalized-α residual on the free coordinates, rb = −(M xb + cf · fk + rc) (fk global,
+ * rb, rc in band order), with M·xb row block by row block so that the product stays in L1
+ * until it is used (no pass over a separate y). */
+static void dyn_residual(const anc_sys *S, const double *fk, double cf, const double *rc, double *rb)
+{
+    const int n = S->nf, nmd = S->nmd;
+    const double *restrict D = S->Mdia, *restrict xpad = S->xpad;
+    const int32_t *restrict mdr = S->mdr;
+    const int64_t *restrict g = S->bandg;
+    double yy[512];
+    for (int i0 = 0; i0 < n; i0 += 512) {
+        const int m = imin(512, n - i0);
+        for (int i = 0; i < m; ++i) yy[i] = 0.0;
+        for (int k = 0; k < nmd; ++k) {
+            const double *restrict d = D + (long)k * n + i0, *restrict x = xpad + i0 + mdr[k];
+            for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
+        }
+        for (int i = 0; i < m; ++i) rb[i0 + i] = -(yy[i] + cf * fk[g[i0 + i]] + rc[i0 + i]);
     }
 }
 
@@ -910,7 +932,7 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
     const double t_end = D->t_end, t_stop = D->t_end - 1e-12 * D->t_end;
     double *restrict q = D->q, *restrict v = D->v, *restrict a = D->a;
     double *restrict qk = D->qk;
-    double *restrict rb = S->rb, *restrict xb = S->xb, *restrict yb = S->yb;
+    double *restrict rb = S->rb, *restrict xb = S->xb;
     int64_t steps = 0;
     int last_nonfinite = 0;
     const int corot = D->policy == 2 && !D->full && S->rot_nnode > 0;
@@ -922,6 +944,18 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
         const double ca = (0.5 - beta) / beta;
         const double c_m = (1.0 - am) * ib;
         memcpy(qk, q, sizeof(double) * (size_t)n);
+        /* fixed within the step: a_k = (q_k − pc) / (β h²) − ca · a_n, pc = q_n + h v_n; the inertia
+         * operand xb = (1 − α_m) a_k + α_m a_n = (1 − α_m)(q_k − pc) / (β h²) + ac; rc = α_f f_n − F */
+        {
+            const double cac = am - (1.0 - am) * ca;
+            double *restrict pc = S->pc, *restrict ac = S->ac, *restrict rc = S->rc;
+            for (int i = 0; i < nf; ++i) {
+                const int64_t gi = g[i];
+                pc[i] = q[gi] + hs * v[gi];
+                ac[i] = cac * a[gi];
+                rc[i] = af * D->fq[gi] - S->F[gi];
+            }
+        }
         int converged = 0, nonfinite = 0, refresh = 0, fact_it = 0;
         double inc_prev = 0.0;
         for (int it = 1; it <= D->max_iter; ++it) {
@@ -940,16 +974,11 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             }
             /* R = M[(1 − α_m) a_k + α_m a_n] + (1 − α_f) f_k + α_f f_n − F on the free coordinates;
              * a_k, a_n vanish on fixed coordinates, so the free–free M suffices */
-            for (int i = 0; i < nf; ++i) {
-                const int64_t gi = g[i];
-                const double aki = (qk[gi] - q[gi] - hs * v[gi]) * ib - ca * a[gi];
-                xb[i] = (1.0 - am) * aki + am * a[gi];
+            {
+                const double *restrict pc = S->pc, *restrict ac = S->ac;
+                for (int i = 0; i < nf; ++i) xb[i] = c_m * (qk[g[i]] - pc[i]) + ac[i];
             }
-            anc_mass_matvec(S, yb);
-            for (int i = 0; i < nf; ++i) {
-                const int64_t gi = g[i];
-                rb[i] = -(yb[i] + (1.0 - af) * fk[gi] + af * D->fq[gi] - S->F[gi]);
-            }
+            dyn_residual(S, fk, 1.0 - af, S->rc, rb);
             if (need_K) {
                 const int st = st_fact;
                 /* A singular matrix at the first iterate is the model's (under-constrained); later it

@@ -201,7 +201,7 @@ class _Context:
         S.ab = ptr(self.ab)
         S.ipiv = ptr(np.zeros(max(nf, 1), np.int32), "int32_t")
         S.f = ptr(np.zeros(system.n))
-        S.rb, S.yb, S.dinv = (ptr(np.zeros(max(nf, 1))) for _ in range(3))
+        S.rb, S.yb, S.dinv, S.pc, S.ac, S.rc = (ptr(np.zeros(max(nf, 1))) for _ in range(6))
         S.Mdia = ptr(np.zeros(max(nf, 1) * (p.kl + p.ku + 1)))
         S.mdr = ptr(np.zeros(p.kl + p.ku + 1, np.int32), "int32_t")
         # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
