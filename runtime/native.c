@@ -57,7 +57,7 @@
 /* BEGIN CDEF */
 typedef struct {
     int nel, ndof, nmeas, npar;
-    const int64_t *dof;   /* (nel, ndof): global coordinate of each local coordinate */
+    const int32_t *dof;   /* (nel, ndof): global coordinate of each local coordinate */
     const int32_t *pos;   /* (nel, ndof, ndof): band position of each element-matrix entry */
     const int32_t *lpos;  /* (nel, ndof, ndof): position in lb of each entry on or below the diagonal
                              (band row ≥ band column), others at the dummy slot lb[ldl·nf] */
@@ -80,7 +80,7 @@ typedef struct {
     int nsets;
     int block;            /* elements per Jacobian kernel call (keeps Ke in cache) */
     anc_set *sets;
-    const int64_t *bandg; /* (nf) global coordinate of band row i */
+    const int32_t *bandg; /* (nf) global coordinate of band row i (32-bit: half the index traffic) */
     const double *Mb;     /* mass matrix in band storage (system.M_data) */
     const double *F;      /* (n) external dead loads F_ext */
     const double *Qg;     /* (n) gravity loads Q_gravity */
@@ -181,7 +181,7 @@ int anc_eval_force(anc_sys *S, const double *q, double *f, double *U)
         double *restrict qe = s->qe, *restrict fe = s->fe;
         for (int e0 = 0; e0 < s->nel; e0 += S->block) {
             const int nb = imin(S->block, s->nel - e0);
-            const int64_t *restrict dof = s->dof + (long)e0 * nd;
+            const int32_t *restrict dof = s->dof + (long)e0 * nd;
             const double *e0p = s->e0 + (long)e0 * s->nmeas, *parp = s->par + (long)e0 * s->npar;
             for (long k = 0; k < (long)nb * nd; ++k) qe[k] = q[dof[k]];
             ((anc_force_fn)s->force)(nb, qe, e0p, parp, fe);
@@ -217,7 +217,7 @@ static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double
         e0p = s->e0b;
         parp = s->parb;
     } else {
-        const int64_t *restrict dof = s->dof + (long)k0 * nd;
+        const int32_t *restrict dof = s->dof + (long)k0 * nd;
         for (long k = 0; k < (long)nb * nd; ++k) qe[k] = q[dof[k]];
         e0p = s->e0 + (long)k0 * s->nmeas;
         parp = s->par + (long)k0 * s->npar;
@@ -226,7 +226,7 @@ static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double
     const double *restrict Ke = s->Ke;
     for (int b = 0; b < nb; ++b) {
         const long e = order ? order[k0 + b] : k0 + b;
-        const int64_t *restrict dof = s->dof + e * nd;
+        const int32_t *restrict dof = s->dof + e * nd;
         const int32_t *restrict pos = positions + e * nd2;
         const double *restrict fb = fe + (long)b * nd, *restrict Kb = Ke + (long)b * nd2;
         for (int i = 0; i < nd; ++i) f[dof[i]] += fb[i];
@@ -332,7 +332,7 @@ static void dyn_residual(const anc_sys *S, const double *fk, double cf, const do
     const int n = S->nf, nmd = S->nmd;
     const double *restrict D = S->Mdia, *restrict xpad = S->xpad;
     const int32_t *restrict mdr = S->mdr;
-    const int64_t *restrict g = S->bandg;
+    const int32_t *restrict g = S->bandg;
     double yy[512];
     for (int i0 = 0; i0 < n; i0 += 512) {
         const int m = imin(512, n - i0);
@@ -763,7 +763,7 @@ int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rto
                       int *n_iter)
 {
     const int nf = S->nf;
-    const int64_t *restrict g = S->bandg;
+    const int32_t *restrict g = S->bandg;
     double *restrict f = S->f, *restrict rb = S->rb;
     *n_iter = 0;
     for (int it = 1; it <= max_iter; ++it) {
@@ -816,7 +816,7 @@ int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rto
 static void record(anc_sys *S, anc_dyn *D, double U)
 {
     const int nf = S->nf, n = S->n, k = D->n_rec;
-    const int64_t *restrict g = S->bandg;
+    const int32_t *restrict g = S->bandg;
     for (int i = 0; i < nf; ++i) S->xb[i] = D->v[g[i]];
     anc_mass_matvec(S, S->yb);
     double V = 0.0;
@@ -834,7 +834,7 @@ static void record(anc_sys *S, anc_dyn *D, double U)
 int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
 {
     const int nf = S->nf, n = S->n;
-    const int64_t *restrict g = S->bandg;
+    const int32_t *restrict g = S->bandg;
     double U = 0.0;
     anc_eval_force(S, D->q, D->fq, record_now ? &U : NULL);
     memcpy(S->ab, S->Mb, sizeof(double) * (size_t)S->ldab * (size_t)nf);
@@ -927,7 +927,7 @@ static void rot_apply(anc_sys *S, double *b, double sign)
 int anc_dyn_run(anc_sys *S, anc_dyn *D)
 {
     const int nf = S->nf, n = S->n;
-    const int64_t *restrict g = S->bandg;
+    const int32_t *restrict g = S->bandg;
     const double am = D->am, af = D->af, gamma = D->gamma, beta = D->beta;
     const double t_end = D->t_end, t_stop = D->t_end - 1e-12 * D->t_end;
     double *restrict q = D->q, *restrict v = D->v, *restrict a = D->a;
@@ -950,7 +950,7 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             const double cac = am - (1.0 - am) * ca;
             double *restrict pc = S->pc, *restrict ac = S->ac, *restrict rc = S->rc;
             for (int i = 0; i < nf; ++i) {
-                const int64_t gi = g[i];
+                const int gi = g[i];
                 pc[i] = q[gi] + hs * v[gi];
                 ac[i] = cac * a[gi];
                 rc[i] = af * D->fq[gi] - S->F[gi];
@@ -1002,7 +1002,7 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             }
             double dx2 = 0.0, q2 = 0.0;
             for (int i = 0; i < nf; ++i) {
-                const int64_t gi = g[i];
+                const int gi = g[i];
                 const double x = qk[gi] + rb[i];
                 qk[gi] = x;
                 dx2 += rb[i] * rb[i];

@@ -147,6 +147,8 @@ class _Context:
             return c
 
         self.ptr = ptr
+        if system.n >= 2**31 - 1:
+            raise ValueError(f"native engine: {system.n} coordinates exceed its 32-bit indices")
         self.sets = ffi.new("anc_set[]", len(system.sets))
         nf_ = p.n
         for k, s in enumerate(system.sets):
@@ -156,7 +158,7 @@ class _Context:
             pos = p.index[k]
             if pos.size and int(pos.max()) >= 2**31 - 1:
                 raise ValueError("band storage too large for 32-bit positions")
-            sc.dof = ptr(np.ascontiguousarray(s.dof_map, dtype=np.int64), "int64_t")
+            sc.dof = ptr(np.ascontiguousarray(s.dof_map, dtype=np.int32), "int32_t")
             sc.pos = ptr(np.ascontiguousarray(pos, dtype=np.int32), "int32_t")
             sc.e0 = ptr(self._f64(s.e0))
             sc.par = ptr(self._f64(s.par))
@@ -193,7 +195,7 @@ class _Context:
         S.n, S.nf, S.kl, S.ku, S.ldab = system.n, nf, p.kl, p.ku, p.ldab
         S.nsets, S.block, S.sets = len(system.sets), BLOCK, self.sets
         self.bandg = np.ascontiguousarray(system.free[p.perm], dtype=np.int64)
-        S.bandg = ptr(self.bandg if nf else np.zeros(1, np.int64), "int64_t")
+        S.bandg = ptr(self.bandg.astype(np.int32) if nf else np.zeros(1, np.int32), "int32_t")
         S.Mb = ptr(self._f64(system.M_data))
         S.F = ptr(self._f64(system.F_ext))
         S.Qg = ptr(self._f64(system.Q_gravity))
