@@ -284,12 +284,12 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
                     policies=("reference", "corotated")) -> dict:
     """Cost per dynamic step of the modified-Newton refresh policies on the flexible pendulum
     (t = 0 … t_end, h = 1e-3), n = 64 … 4096: one warm-up each, then ``reps`` rounds over every n
-    (order alternating; n < 1024 repeated 1024/n times per round), the policies interleaved;
-    medians, the exponent of a log–log fit over n, the
+    (order alternating; a sample of n is the mean of a batch of max(ns)/n runs, the same wall time
+    for every n), the policies interleaved; medians, the exponent of a log–log fit over n, the
     iterations and refactorisations per step, and the accuracy against full Newton (tip position,
     energy drift)."""
     print(f"refresh scaling: pendulum ({element}), modified Newton, t = 0 … {t_end:g} s, h = 1e-3, "
-          f"{reps} rounds over all n (more runs for small n), load {os.getloadavg()[0]:.2f}")
+          f"{reps} rounds over all n (batches of equal wall time), load {os.getloadavg()[0]:.2f}")
     print(f"{'n':>5} {'refresh':<11} {'ms/step':>9} {'min':>9} {'ns/el/step':>11} {'it/step':>8} {'fact/step':>9} "
           f"{'|tip − full|':>12} {'ΔE':>9} {'ΔE full':>9}")
     out_rows, per = [], {p: [] for p in policies}
@@ -300,14 +300,16 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
     res = {key: fn() for key, fn in runs.items()}  # warm-up (context, rotation tables)
     ts = {key: [] for key in runs}
     # rounds over all n (order alternating), so that a slow spell of the machine falls on every n
-    # alike; small n repeated within a round (more samples where a run is short)
+    # alike; one sample of n is a batch of max(ns)/n runs, so that every sample spans about the
+    # same wall time (single short runs could dodge the spells that long ones cannot)
     for i in range(reps):
         for n in (ns if i % 2 == 0 else ns[::-1]):
-            for j in range(max(1, 1024 // n)):
-                for p in (policies if (i + j) % 2 == 0 else policies[::-1]):
-                    t0 = time.perf_counter()
+            k = max(1, max(ns) // n)
+            for p in (policies if i % 2 == 0 else policies[::-1]):
+                t0 = time.perf_counter()
+                for _ in range(k):
                     res[n, p] = runs[n, p]()
-                    ts[n, p].append(time.perf_counter() - t0)
+                ts[n, p].append((time.perf_counter() - t0) / k)
     for n in ns:
         s, out = systems[n]
         full = integrate(s, t_end, 1e-3, rho_inf=0.9, newton="full", outputs=out, engine="native")
@@ -318,7 +320,7 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
             per[p].append(med)
             dtip = float(np.max(np.abs(r.final.q[out] - tipf)))
             row = dict(n=n, refresh=p, element=element, ms_per_step=med * 1e3, min_ms_per_step=mn * 1e3,
-                       ns_per_element_step=med / n * 1e9, runs=len(ts[n, p]), it_per_step=r.newton_iterations / r.steps,
+                       ns_per_element_step=med / n * 1e9, samples=len(ts[n, p]), it_per_step=r.newton_iterations / r.steps,
                        fact_per_step=r.factorizations / r.steps, tip=r.final.q[out].tolist(), tip_full=tipf.tolist(),
                        tip_diff_full=dtip, energy_drift=r.energy_drift(), energy_drift_full=full.energy_drift())
             out_rows.append(row)

@@ -521,8 +521,8 @@ def scaling(reps: int, ns=(64, 256, 1024, 4096), t_dyn: float = 0.2, with_exudyn
     """Cost per static Newton iteration and per dynamic step against n, fitted exponents.
 
     Static: the gravity cantilever, repeated solves on one system (anc_static_warm). Dynamic: the pendulum over the first ``t_dyn`` seconds (the same
-    window for every n). ancfgen: ``reps`` rounds, each running every n once (order alternating), a
-    freshly built system per dynamic run; the median per n, the exponent of the medians (judged),
+    window for every n). ancfgen: ``reps`` rounds, each running every n once (order alternating;
+    a batch of max(n)/n runs, the same wall time for every n), a freshly built system per dynamic run; the median per n, the exponent of the medians (judged),
     of the minima, and of each round. Exudyn once per n."""
     out: dict[str, Any] = dict(ns=list(ns), t_dyn=t_dyn, series={})
 
@@ -537,17 +537,22 @@ def scaling(reps: int, ns=(64, 256, 1024, 4096), t_dyn: float = 0.2, with_exudyn
 
     def interleaved(runs: dict) -> tuple[dict, list[float]]:
         """``reps`` rounds, each timing every n once (order alternating), so that a slow spell of
-        the machine falls on all sizes alike instead of on one; per n the timings, and the
-        exponent of each round."""
+        the machine falls on all sizes alike instead of on one; a sample of n is the mean of a
+        batch of max(n)/n runs, so that every sample spans about the same wall time. Per n the
+        samples, and the exponent of each round."""
         for fn in runs.values():
             fn()  # warm-up: build, compile, the native context
         ts = {n: [] for n in runs}
         round_fit = []
+        nmax = max(runs)
         for i in range(reps):
             order = list(runs) if i % 2 == 0 else list(runs)[::-1]
             this = {}
             for n in order:
-                t, r = runs[n]()
+                # a batch of nmax/n runs: every sample spans about the same wall time
+                k = max(1, nmax // n)
+                batch = [runs[n]() for _ in range(k)]
+                t, r = sum(b[0] for b in batch) / k, batch[-1][1]
                 ts[n].append((t, r))
                 this[n] = t / _units(r)
             round_fit.append(bench_runtime.fit_exponent(list(runs), [this[n] for n in runs]))
