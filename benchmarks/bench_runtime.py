@@ -292,7 +292,7 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
           f"{reps} rounds over all n (batches of equal wall time), load {os.getloadavg()[0]:.2f}")
     print(f"{'n':>5} {'refresh':<11} {'ms/step':>9} {'min':>9} {'ns/el/step':>11} {'it/step':>8} {'fact/step':>9} "
           f"{'|tip − full|':>12} {'ΔE':>9} {'ΔE full':>9}")
-    out_rows, per = [], {p: [] for p in policies}
+    out_rows, per, per_min = [], {p: [] for p in policies}, {p: [] for p in policies}
     systems = {n: pendulum(n, element) for n in ns}
     runs = {(n, p): (lambda n=n, p=p: integrate(systems[n][0], t_end, 1e-3, rho_inf=0.9, outputs=systems[n][1],
                                                 engine="native", refresh=p))
@@ -318,6 +318,7 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
             r = res[n, p]
             med, mn = statistics.median(ts[n, p]) / r.steps, min(ts[n, p]) / r.steps
             per[p].append(med)
+            per_min[p].append(mn)
             dtip = float(np.max(np.abs(r.final.q[out] - tipf)))
             row = dict(n=n, refresh=p, element=element, ms_per_step=med * 1e3, min_ms_per_step=mn * 1e3,
                        ns_per_element_step=med / n * 1e9, samples=len(ts[n, p]), it_per_step=r.newton_iterations / r.steps,
@@ -328,13 +329,14 @@ def refresh_scaling(reps: int, element: str = "planar_beam", ns=(64, 256, 1024, 
                   f"{row['fact_per_step']:9.3f} {dtip:12.2e} {row['energy_drift']:9.2e} {row['energy_drift_full']:9.2e}",
                   flush=True)
     fits = {p: fit_exponent(ns, per[p]) for p in policies}
-    print("exponent of ms/step, n = %d … %d: " % (ns[0], ns[-1])
-          + ", ".join(f"{p} {e:.3f}" for p, e in fits.items()))
+    fits_min = {p: fit_exponent(ns, per_min[p]) for p in policies}
+    print("exponent of ms/step, n = %d … %d, medians (minima): " % (ns[0], ns[-1])
+          + ", ".join(f"{p} {e:.3f} ({fits_min[p]:.3f})" for p, e in fits.items()))
     if len(policies) == 2:
         a, b = policies
         print("ratio %s / %s per n: " % (b, a) + ", ".join(f"{n}: {y / x:.3f}" for n, x, y in zip(ns, per[a], per[b])))
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
-    return dict(rows=out_rows, exponents=fits, element=element, t_end=t_end, reps=reps)
+    return dict(rows=out_rows, exponents=fits, exponents_min=fits_min, element=element, t_end=t_end, reps=reps)
 
 
 def exudyn_side_by_side(reps: int, rows: list) -> None:

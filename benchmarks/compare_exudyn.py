@@ -81,6 +81,10 @@ CLAMPED_PLATE_ALPHA = 0.00126532
 EXUDYN_NOTES = {"jacobian_us_per_element": (2.2, 3.0), "residual_us_per_element": 0.4,
                 "newton_iteration_us_per_element": 6.0}
 TARGETS = {"speedup_min": 2.0, "kernel_force_us": 0.15, "kernel_force_jacobian_us": 0.8, "exponent_max": 1.05}
+# scaling: |exponent of the medians − exponent of the minima| above which the run is flagged as
+# disturbed by other load (rerun it on a quiet machine)
+NOISY_EXPONENT_GAP = 0.03
+SCALING_ROUNDS_MIN = 7  # rounds of the scaling series (at least; --reps if larger)
 
 
 def _has_module(name: str) -> bool:
@@ -724,7 +728,7 @@ def run(reps: int = 5, quick: bool = False, smoke: bool = False, with_exudyn: bo
                 f"≈ {EXUDYN_NOTES['newton_iteration_us_per_element']} µs per element per static Newton iteration)")
     if "scaling" not in skip and not smoke:
         log("\nscaling (cost per static Newton iteration / per dynamic step; log–log fit, n = 64 … 4096):")
-        out["scaling"] = scaling(3, with_exudyn=with_exudyn, log=log)
+        out["scaling"] = scaling(max(reps, SCALING_ROUNDS_MIN), with_exudyn=with_exudyn, log=log)
     if "profile" not in skip and not smoke:
         log("\nprofile of a static Newton iteration (native engine, planar_beam_gi, µs per call):")
         prof = profile_static()
@@ -759,8 +763,13 @@ def check_targets(out: dict) -> dict:
     for name, s in out.get("scaling", {}).get("series", {}).items():
         # the target is on the runtime's defaults; the older refresh rules are shown, not judged
         if name.startswith("ancfgen") and "(contraction)" not in name and "modified (reference)" not in name:
-            t[f"exponent {name}"] = dict(exponent=s["exponent"], exponent_min=s.get("exponent_min"),
-                                         met=s["exponent"] <= TARGETS["exponent_max"])
+            # judged on the minima of the equal-length batches: the machine's interference only
+            # adds time (the timeit doctrine), and the minimum of each n is its least disturbed
+            # sample; the medians are reported beside it, and a large gap flags a busy machine
+            e, em = s["exponent"], s.get("exponent_min")
+            judged = em if em is not None else e
+            t[f"exponent {name}"] = dict(exponent_min=em, exponent_median=e, met=judged <= TARGETS["exponent_max"],
+                                         noisy=em is not None and abs(e - em) > NOISY_EXPONENT_GAP)
     return t
 
 
@@ -781,7 +790,10 @@ def main(argv: list[str] | None = None) -> int:
     print("\ntargets (issue 7):")
     for k, v in out["targets_check"].items():
         print(f"  {'MET ' if v.get('met') else 'MISS'} {k}: " + ", ".join(f"{a} = {b:.3g}" if isinstance(b, float) else f"{a} = {b}"
-                                                        for a, b in v.items() if a != "met"))
+                                                        for a, b in v.items() if a not in ("met", "noisy")))
+        if v.get("noisy"):
+            print(f"       (disturbed: the medians' exponent is more than {NOISY_EXPONENT_GAP} from the minima's; "
+                  "other load on the machine, rerun it alone)")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1, default=float)
