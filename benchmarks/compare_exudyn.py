@@ -735,7 +735,7 @@ def run(reps: int = 5, quick: bool = False, smoke: bool = False, with_exudyn: bo
         for p in prof:
             rest = p["per_iteration_us"] - p["tangent_factor"] - p["solve"]
             log(f"  n = {p['n']:>4}: {p['per_iteration_us']:.1f} µs/iteration = Jacobian kernel {p['kernel_jacobian']:.1f}"
-                f" + assembly & banded LU {p['tangent_factor'] - p['kernel_jacobian']:.1f} + substitution {p['solve']:.1f}"
+                f" + assembly & band LDLᵀ {p['tangent_factor'] - p['kernel_jacobian']:.1f} + substitution {p['solve']:.1f}"
                 f" + residual/update/Python {rest:.1f}")
         out["profile"] = prof
     out["targets_check"] = check_targets(out)
