@@ -115,6 +115,7 @@ typedef struct {
     int64_t n_ldlt, n_lu; /* statistics: factorisations done by LDLᵀ, by the LU */
     int nmd;              /* diagonals of M that are not identically zero ... */
     int32_t *mdr;         /* ... (kl + ku + 1): their offsets r (M(i, i − kl + r)), Mdia rows 0 … nmd − 1 */
+    int mrep;             /* Mdia stores one coefficient per mrep consecutive rows (1, 2 or 3: M = M_FEM ⊗ I) */
     double *pc, *ac, *rc; /* (nf) work of anc_dyn_run: the parts of the residual fixed within a step */
 } anc_sys;
 
@@ -282,9 +283,12 @@ int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double c
 /* The mass matrix by diagonals: Mdia[r nf + i] = M(i, i − kl + r), r = 0 … kl + ku (zero
  * outside the matrix), so y = M x is one contiguous multiply-add per diagonal over a block of
  * rows against the zero-padded x (xpad[kl + j] = x_j): vectorisable, no store-to-load chains.
- * Only the diagonals that are not identically zero are kept (S->mdr, S->nmd): M = M_FEM ⊗ I
- * couples equal components only, so with the components of each nodal vector interleaved in the
- * band order every odd offset is empty (planar beam: 7 of 15 diagonals remain). */
+ * M = M_FEM ⊗ I is used twice: it couples equal components only, so with the components of
+ * each nodal vector interleaved in the band order most diagonals are empty and are dropped
+ * (S->mdr, S->nmd; planar beam: 7 of 15 remain); and the m rows of one nodal vector carry the
+ * same coefficients, so when every group of mrep = m rows is equal, one coefficient per group is
+ * kept (S->mrep). Both are tested on the numbers (exact equality), so any other M still works,
+ * just with more data. */
 void anc_prepare(anc_sys *S)
 {
     const int n = S->nf, kl = S->kl, ku = S->ku, ldab = S->ldab, kv = kl + ku, w = kl + ku + 1;
@@ -299,6 +303,18 @@ void anc_prepare(anc_sys *S)
         }
         if (any) S->mdr[S->nmd++] = r;
     }
+    S->mrep = 1;
+    for (int rp = 3; rp >= 2 && S->mrep == 1; --rp) {
+        int same = n % rp == 0;
+        for (long k = 0; same && k < (long)S->nmd * n; ++k)
+            same = S->Mdia[k] == S->Mdia[k - k % rp];
+        if (same) {  /* compact in place: row k, group p → k (n / rp) + p (never past its source) */
+            for (long k = 0; k < S->nmd; ++k)
+                for (long p = 0; p < n / rp; ++p)
+                    S->Mdia[k * (n / rp) + p] = S->Mdia[k * n + rp * p];
+            S->mrep = rp;
+        }
+    }
     memset(S->xpad, 0, sizeof(double) * (size_t)(n + kl + ku));
     S->xb = S->xpad + kl;
     if (S->use_ldl)  /* M's lower band in the layout of lb, for the direct LDLᵀ assembly */
@@ -307,21 +323,38 @@ void anc_prepare(anc_sys *S)
                 S->Ml[(long)j * S->ldl + r] = j + r < n ? S->Mb[kv + r + (long)j * ldab] : 0.0;
 }
 
-/* y = M xb (xb = S->xb, band order). */
-void anc_mass_matvec(const anc_sys *S, double *y)
+enum { MROWS = 504 };  /* rows per block of the products (a multiple of 1, 2 and 3): y stays in L1 */
+
+/* yy[i] = (M xb)(i0 + i), i = 0 … m − 1 (m a multiple of S->mrep, i0 too). */
+ANC_INLINE void mass_rows(const anc_sys *S, const int i0, const int m, double *restrict yy)
 {
-    const int n = S->nf, nmd = S->nmd;
-    const double *restrict D = S->Mdia, *restrict xpad = S->xpad;
-    const int32_t *restrict mdr = S->mdr;
-    for (int i0 = 0; i0 < n; i0 += 512) {  /* row blocks: y stays in L1 across the diagonals */
-        const int m = imin(512, n - i0);
-        double *restrict yy = y + i0;
-        for (int i = 0; i < m; ++i) yy[i] = 0.0;
-        for (int k = 0; k < nmd; ++k) {
-            const double *restrict d = D + (long)k * n + i0, *restrict x = xpad + i0 + mdr[k];
+    const int nmd = S->nmd, rp = S->mrep, nh = S->nf / rp;
+    const double *restrict xpad = S->xpad;
+    for (int i = 0; i < m; ++i) yy[i] = 0.0;
+    for (int k = 0; k < nmd; ++k) {
+        const double *restrict x = xpad + i0 + S->mdr[k];
+        const double *restrict d = S->Mdia + (long)k * nh + i0 / rp;
+        if (rp == 2) {
+            for (int p = 0; p < m / 2; ++p) {
+                yy[2 * p] += d[p] * x[2 * p];
+                yy[2 * p + 1] += d[p] * x[2 * p + 1];
+            }
+        } else if (rp == 3) {
+            for (int p = 0; p < m / 3; ++p) {
+                yy[3 * p] += d[p] * x[3 * p];
+                yy[3 * p + 1] += d[p] * x[3 * p + 1];
+                yy[3 * p + 2] += d[p] * x[3 * p + 2];
+            }
+        } else {
             for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
         }
     }
+}
+
+/* y = M xb (xb = S->xb, band order). */
+void anc_mass_matvec(const anc_sys *S, double *y)
+{
+    for (int i0 = 0; i0 < S->nf; i0 += MROWS) mass_rows(S, i0, imin(MROWS, S->nf - i0), y + i0);
 }
 
 /* The generalized-α residual on the free coordinates, rb = −(M xb + cf · fk + rc) (fk global,
@@ -329,18 +362,12 @@ void anc_mass_matvec(const anc_sys *S, double *y)
  * until it is used (no pass over a separate y). */
 static void dyn_residual(const anc_sys *S, const double *fk, double cf, const double *rc, double *rb)
 {
-    const int n = S->nf, nmd = S->nmd;
-    const double *restrict D = S->Mdia, *restrict xpad = S->xpad;
-    const int32_t *restrict mdr = S->mdr;
+    const int n = S->nf;
     const int32_t *restrict g = S->bandg;
-    double yy[512];
-    for (int i0 = 0; i0 < n; i0 += 512) {
-        const int m = imin(512, n - i0);
-        for (int i = 0; i < m; ++i) yy[i] = 0.0;
-        for (int k = 0; k < nmd; ++k) {
-            const double *restrict d = D + (long)k * n + i0, *restrict x = xpad + i0 + mdr[k];
-            for (int i = 0; i < m; ++i) yy[i] += d[i] * x[i];
-        }
+    double yy[MROWS];
+    for (int i0 = 0; i0 < n; i0 += MROWS) {
+        const int m = imin(MROWS, n - i0);
+        mass_rows(S, i0, m, yy);
         for (int i = 0; i < m; ++i) rb[i0 + i] = -(yy[i] + cf * fk[g[i0 + i]] + rc[i0 + i]);
     }
 }

@@ -58,6 +58,16 @@ class Band:
         return q
 
 
+def roller_beam():
+    """A beam on a roller at its start (only r_y fixed there): the components of the band rows no
+    longer pair up, so M is kept row by row."""
+    m = Model(2)
+    b = add_beam_line(m, "planar_beam", 5, (0, 0), (1.0, 0), **STRIP)
+    m.fix(b.first, "r", [1])
+    m.fix(b.last, "r", [0, 1])
+    return m.build()
+
+
 SYSTEMS = {"planar_beam n=1": lambda: beam(1), "planar_beam n=2": lambda: beam(2),
            "planar_beam n=16": lambda: beam(16), "spatial_cable n=6": lambda: beam(6, "spatial_cable"),
            "acm_plate 3x2": plate}
@@ -128,15 +138,18 @@ def test_positive_semidefinite_matrix_is_reported_singular_by_the_lu():
     assert B.S.n_ldlt == n_ldlt and B.S.n_bad > 0
 
 
-@pytest.mark.parametrize("name, kept", [("planar_beam n=16", 7), ("spatial_cable n=6", 7), ("acm_plate 3x2", None)])
-def test_mass_matvec_keeps_the_nonzero_diagonals_and_equals_dense_M(name, kept):
+@pytest.mark.parametrize("name, kept, rep", [("planar_beam n=16", 7, 2), ("spatial_cable n=6", 7, 3),
+                                             ("acm_plate 3x2", None, 3), ("roller", None, 1)])
+def test_mass_matvec_keeps_the_nonzero_diagonals_and_equals_dense_M(name, kept, rep):
     """M = M_FEM ⊗ I couples equal components only: with interleaved components, only the offsets
-    that are multiples of m can be non-zero (beams: 7 of 15 and of 23 diagonals)."""
-    B = Band(SYSTEMS[name]())
+    that are multiples of m can be non-zero (beams: 7 of 15 and of 23 diagonals), and the m rows
+    of a nodal vector share their coefficients (stored once) unless a fixed component shifts them."""
+    B = Band(roller_beam() if name == "roller" else SYSTEMS[name]())
     n, p = B.p.n, B.p
     if kept is not None:
         assert B.S.nmd == kept
     assert B.S.nmd < p.kl + p.ku + 1
+    assert B.S.mrep == rep
     q, f = B.s.q0.copy(), np.zeros(B.s.n)
     B.lib.anc_eval_tangent(B.S, B.P(q), B.P(f), 0.0, 1.0)
     M = B.dense_ab()
