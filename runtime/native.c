@@ -59,8 +59,8 @@ typedef struct {
     int nel, ndof, nmeas, npar;
     const int32_t *dof;   /* (nel, ndof): global coordinate of each local coordinate */
     const int32_t *pos;   /* (nel, ndof, ndof): band position of each element-matrix entry */
-    const int32_t *lpos;  /* (nel, ndof, ndof): position in lb of each entry on or below the diagonal
-                             (band row ≥ band column), others at the dummy slot lb[ldl·nf] */
+    int32_t *lpos;        /* (nel, ndof, ndof): position in lb of each entry on or below the diagonal
+                             (band row ≥ band column), others at the dummy slot lb[ldl·nf] (anc_prepare) */
     const double *e0;     /* (nel, nmeas) reference measures */
     const double *par;    /* (nel, npar) parameters */
     double *qe, *fe;      /* (nel, ndof) work: gathered coordinates, element forces */
@@ -317,10 +317,28 @@ void anc_prepare(anc_sys *S)
     }
     memset(S->xpad, 0, sizeof(double) * (size_t)(n + kl + ku));
     S->xb = S->xpad + kl;
-    if (S->use_ldl)  /* M's lower band in the layout of lb, for the direct LDLᵀ assembly */
-        for (int j = 0; j < n; ++j)
-            for (int r = 0; r < S->ldl; ++r)
-                S->Ml[(long)j * S->ldl + r] = j + r < n ? S->Mb[kv + r + (long)j * ldab] : 0.0;
+    if (!S->use_ldl) return;
+    /* M's lower band in the layout of lb, and each element entry's position there (from its
+     * position pos = (kv + i − j) + j ldab in ab: entries with i ≥ j go to (i − j) + j ldl) */
+    const int ldl = S->ldl;
+    for (int j = 0; j < n; ++j)
+        for (int r = 0; r < ldl; ++r)
+            S->Ml[(long)j * ldl + r] = j + r < n ? S->Mb[kv + r + (long)j * ldab] : 0.0;
+    const long dummy_ab = (long)ldab * n, dummy_lb = (long)ldl * n;
+    const double inv = 1.0 / ldab;  /* j = p / ldab by a multiplication (and a correction): an
+                                       integer division per entry was most of a small system's set-up */
+    for (int si = 0; si < S->nsets; ++si) {
+        const anc_set *s = &S->sets[si];
+        const long m = (long)s->nel * s->ndof * s->ndof;
+        for (long k = 0; k < m; ++k) {
+            const long p = s->pos[k];
+            long j = (long)((double)p * inv);
+            if (j * ldab > p) --j;
+            else if ((j + 1) * ldab <= p) ++j;
+            const long r = p - j * ldab;
+            s->lpos[k] = (int32_t)(p < dummy_ab && r >= kv ? (r - kv) + j * ldl : dummy_lb);
+        }
+    }
 }
 
 enum { MROWS = 504 };  /* rows per block of the products (a multiple of 1, 2 and 3): y stays in L1 */

@@ -128,6 +128,17 @@ def use_native(system, engine: str) -> bool:
     return available()
 
 
+def _kernel_addresses(el) -> tuple[int, int, int]:
+    """Addresses of an element's force, Jacobian and energy kernels (cached on the element)."""
+    adr = el.__dict__.get("_ancfgen_native_kernels")
+    if adr is None:
+        eff = el.ffi
+        adr = tuple(int(eff.cast("uintptr_t", eff.addressof(el.lib, el.manifest["kernels"][kind]["symbol"])))
+                    for kind in ("force", "jacobian", "energy"))
+        el.__dict__["_ancfgen_native_kernels"] = adr
+    return adr
+
+
 class _Context:
     """cffi structs, buffers and kernel addresses of one system, created once."""
 
@@ -149,70 +160,91 @@ class _Context:
         self.ptr = ptr
         if system.n >= 2**31 - 1:
             raise ValueError(f"native engine: {system.n} coordinates exceed its 32-bit indices")
-        self.sets = ffi.new("anc_set[]", len(system.sets))
-        nf_ = p.n
-        for k, s in enumerate(system.sets):
-            el, sc = s.el, self.sets[k]
-            sc.nel, sc.ndof = s.n, el.ndof
-            sc.nmeas, sc.npar = s.e0.shape[1], s.par.shape[1]
-            pos = p.index[k]
-            if pos.size and int(pos.max()) >= 2**31 - 1:
-                raise ValueError("band storage too large for 32-bit positions")
-            sc.dof = ptr(np.ascontiguousarray(s.dof_map, dtype=np.int32), "int32_t")
-            sc.pos = ptr(np.ascontiguousarray(pos, dtype=np.int32), "int32_t")
-            sc.e0 = ptr(self._f64(s.e0))
-            sc.par = ptr(self._f64(s.par))
-            sc.qe = ptr(np.zeros((max(s.n, 1), el.ndof)))
-            sc.fe = ptr(np.zeros((max(s.n, 1), el.ndof)))
-            sc.Ke = ptr(np.zeros((BLOCK, el.ndof, el.ndof)))
-            sc.We = ptr(np.zeros(max(s.n, 1)))
-            sc.e0b = ptr(np.zeros((BLOCK, max(sc.nmeas, 1))))
-            sc.parb = ptr(np.zeros((BLOCK, max(sc.npar, 1))))
+        if p.size >= 2**31 - 1:
+            raise ValueError("band storage too large for 32-bit positions")
+        nf, nsets, kl, ku = p.n, len(system.sets), p.kl, p.ku
+        ldl = kl + 1
+        # Every work array of the context is a slice of one float64 and one int32 buffer: on a
+        # small system the set-up (part of every solve on a freshly built system) is otherwise
+        # mostly numpy allocations and cffi buffers. Layout: (name, entries) in order.
+        flay = [("ab", p.size + 1), ("f", system.n)] + [(k, max(nf, 1)) for k in ("rb", "yb", "dinv", "pc", "ac", "rc")]
+        flay += [("Mdia", max(nf, 1) * (kl + ku + 1)), ("Ml", max(nf, 1) * ldl), ("xpad", max(nf, 1) + kl + ku),
+                 ("lb", max(nf, 1) * ldl + 1 + 8)]  # lb: + the dummy slot, + room to align it to 64 bytes
+        ilay = [("bandg", max(nf, 1)), ("ipiv", max(nf, 1)), ("mdr", kl + ku + 1), ("kpos", max(nsets, 1))]
+        for k, st in enumerate(system.sets):
+            nd, ne = st.el.ndof, max(st.n, 1)
+            flay += [(f"qe{k}", BLOCK * nd), (f"fe{k}", BLOCK * nd), (f"Ke{k}", BLOCK * nd * nd), (f"We{k}", BLOCK),
+                     (f"e0b{k}", BLOCK * max(st.e0.shape[1], 1)), (f"parb{k}", BLOCK * max(st.par.shape[1], 1))]
+            ilay += [(f"dof{k}", ne * nd), (f"pos{k}", ne * nd * nd), (f"lpos{k}", ne * nd * nd),
+                     (f"order{k}", ne), (f"emin{k}", ne), (f"emax{k}", ne)]
+        fbuf, ibuf = np.zeros(sum(m for _, m in flay)), np.zeros(sum(m for _, m in ilay), np.int32)
+        fptr, iptr = ptr(fbuf), ptr(ibuf, "int32_t")
+        F, I, off = {}, {}, 0
+        for name, m in flay:
+            F[name] = (off, m)
+            off += m
+        off = 0
+        for name, m in ilay:
+            I[name] = (off, m)
+            off += m
+        def iv(name):
+            o, m = I[name]
+            return ibuf[o:o + m]
+
+        def fp(name, shift=0):
+            return fptr + (F[name][0] + shift)
+
+        def ip(name):
+            return iptr + I[name][0]
+
+        self.sets = ffi.new("anc_set[]", nsets)
+        for k, st in enumerate(system.sets):
+            el, sc = st.el, self.sets[k]
+            sc.nel, sc.ndof = st.n, el.ndof
+            sc.nmeas, sc.npar = st.e0.shape[1], st.par.shape[1]
+            iv(f"dof{k}")[:st.dof_map.size] = st.dof_map.ravel()
+            iv(f"pos{k}")[:p.index[k].size] = p.index[k]  # lpos: filled by anc_prepare from pos
+            sc.dof, sc.pos, sc.lpos = ip(f"dof{k}"), ip(f"pos{k}"), ip(f"lpos{k}")
+            sc.e0 = ptr(self._f64(st.e0))
+            sc.par = ptr(self._f64(st.par))
+            sc.qe, sc.fe, sc.Ke, sc.We = fp(f"qe{k}"), fp(f"fe{k}"), fp(f"Ke{k}"), fp(f"We{k}")
+            sc.e0b, sc.parb = fp(f"e0b{k}"), fp(f"parb{k}")
             # band rows of each element (−1 for fixed coordinates): processing order by first row
-            red = system.reduced[s.dof_map]
+            red = system.reduced[st.dof_map]
             band = np.where(red >= 0, p.inv[np.maximum(red, 0)], -1)
-            emin = np.where(band >= 0, band, np.iinfo(np.int64).max).min(axis=1) if s.n else np.zeros(0, np.int64)
-            emin = np.where((band >= 0).any(axis=1), emin, -1) if s.n else emin
-            emax = band.max(axis=1) if s.n else np.zeros(0, np.int64)
-            # positions in lb (the LDLᵀ's lower band) of the entries with band row ≥ band column
-            bi, bj = np.repeat(band, el.ndof, axis=1), np.tile(band, (1, el.ndof))
-            low = (bi >= 0) & (bj >= 0) & (bi >= bj)
-            ldl = p.kl + 1
-            lpos = np.where(low, (bi - bj) + bj * ldl, ldl * nf_).astype(np.int64)
-            if lpos.size and int(lpos.max()) >= 2**31 - 1:
-                raise ValueError("band storage too large for 32-bit positions")
-            sc.lpos = ptr(np.ascontiguousarray(lpos.reshape(pos.shape), dtype=np.int32), "int32_t")
-            order = np.argsort(emin, kind="stable")
-            sc.order = ffi.NULL if np.array_equal(order, np.arange(s.n)) else ptr(order.astype(np.int32), "int32_t")
-            sc.emin = ptr(np.ascontiguousarray(emin[order], dtype=np.int32) if s.n else np.zeros(1, np.int32), "int32_t")
-            sc.emax = ptr(np.ascontiguousarray(emax[order], dtype=np.int32) if s.n else np.zeros(1, np.int32), "int32_t")
-            eff = el.ffi
-            for kind, field in (("force", "force"), ("jacobian", "jacobian"), ("energy", "energy")):
-                sym = el.manifest["kernels"][kind]["symbol"]
-                setattr(sc, field, int(eff.cast("uintptr_t", eff.addressof(el.lib, sym))))
+            if st.n:
+                free_any = (band >= 0).any(axis=1)
+                emin = np.where(free_any, np.where(band >= 0, band, np.iinfo(np.int64).max).min(axis=1), -1)
+                emax = band.max(axis=1)
+                order = np.argsort(emin, kind="stable")
+                if np.array_equal(order, np.arange(st.n)):
+                    sc.order = ffi.NULL
+                else:
+                    iv(f"order{k}")[:] = order
+                    sc.order = ip(f"order{k}")
+                    emin, emax = emin[order], emax[order]
+                iv(f"emin{k}")[:] = emin
+                iv(f"emax{k}")[:] = emax
+            else:
+                sc.order = ffi.NULL
+            sc.emin, sc.emax = ip(f"emin{k}"), ip(f"emax{k}")
+            sc.force, sc.jacobian, sc.energy = _kernel_addresses(el)
         S = self.S = ffi.new("anc_sys *")
-        nf = p.n
-        S.n, S.nf, S.kl, S.ku, S.ldab = system.n, nf, p.kl, p.ku, p.ldab
-        S.nsets, S.block, S.sets = len(system.sets), BLOCK, self.sets
+        S.n, S.nf, S.kl, S.ku, S.ldab = system.n, nf, kl, ku, p.ldab
+        S.nsets, S.block, S.sets = nsets, BLOCK, self.sets
         self.bandg = np.ascontiguousarray(system.free[p.perm], dtype=np.int64)
-        S.bandg = ptr(self.bandg.astype(np.int32) if nf else np.zeros(1, np.int32), "int32_t")
+        iv("bandg")[:nf] = self.bandg
+        S.bandg, S.ipiv, S.mdr, S.kpos = ip("bandg"), ip("ipiv"), ip("mdr"), ip("kpos")
         S.Mb = ptr(self._f64(system.M_data))
         S.F = ptr(self._f64(system.F_ext))
         S.Qg = ptr(self._f64(system.Q_gravity))
-        self.ab = np.zeros(p.size + 1)
-        S.ab = ptr(self.ab)
-        S.ipiv = ptr(np.zeros(max(nf, 1), np.int32), "int32_t")
-        S.f = ptr(np.zeros(system.n))
-        S.rb, S.yb, S.dinv, S.pc, S.ac, S.rc = (ptr(np.zeros(max(nf, 1))) for _ in range(6))
-        S.Mdia = ptr(np.zeros(max(nf, 1) * (p.kl + p.ku + 1)))
-        S.mdr = ptr(np.zeros(p.kl + p.ku + 1, np.int32), "int32_t")
+        self.ab = fbuf[:p.size + 1]
+        S.ab, S.f, S.rb, S.yb, S.dinv = fp("ab"), fp("f"), fp("rb"), fp("yb"), fp("dinv")
+        S.pc, S.ac, S.rc, S.Mdia, S.Ml, S.xpad = fp("pc"), fp("ac"), fp("rc"), fp("Mdia"), fp("Ml"), fp("xpad")
         # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
         # to 64 bytes so that a planar-beam column (8 numbers) is one cache line
-        S.use_ldl, S.ldl, S.fact_kind = int(p.kl == p.ku), p.kl + 1, 0
-        S.lb = ptr(self._aligned(max(nf, 1) * (p.kl + 1) + 1))  # + the dummy slot
-        S.Ml = ptr(np.zeros(max(nf, 1) * (p.kl + 1)))
-        S.xpad = ptr(np.zeros(max(nf, 1) + p.kl + p.ku))
-        S.kpos = ptr(np.zeros(max(len(system.sets), 1), np.int32), "int32_t")
+        S.use_ldl, S.ldl, S.fact_kind = int(kl == ku), ldl, 0
+        S.lb = fp("lb", (-(fbuf.ctypes.data + 8 * F["lb"][0]) % 64) // 8)
         S.pivot_tol = linsolve.PIVOT_TOL
         lib.anc_prepare(S)
         S.fact_valid = 0
@@ -260,13 +292,6 @@ class _Context:
         S.rot_cs = ptr(np.zeros(2 * max(nn, 1)))
         S.rot_nnode, S.rot_npair = nn, npair
         self.rot_ready = True
-
-    @staticmethod
-    def _aligned(size: int, align: int = 64) -> np.ndarray:
-        """A zero float64 array of ``size`` entries whose data starts on an ``align``-byte boundary."""
-        raw = np.zeros(size + align // 8)
-        k = (-raw.ctypes.data % align) // 8
-        return raw[k:k + size]
 
     @staticmethod
     def _f64(a: np.ndarray) -> np.ndarray:
