@@ -93,7 +93,7 @@ typedef struct {
     double *xb;           /* ... = xpad + kl (set by anc_prepare) */
     double *dinv;         /* (nf) 1 / U_jj after anc_factor */
     double pivot_tol;
-    int fact_valid;       /* ab holds the LU of the iteration matrix for step fact_h */
+    int fact_valid;       /* ab (LU) or lb (LDLᵀ) holds the factors of the iteration matrix for step fact_h */
     double fact_h;
     int32_t *kpos;        /* (nsets) work of anc_tangent_factor */
     int n_bad;            /* after a singular factorisation: number of bad pivots */
@@ -781,7 +781,8 @@ ANC_INLINE void solve_impl(const int n, const int kl, const int ku, const double
     }
 }
 
-/* Solve (LU) x = b in place, b in band order (after a successful anc_factor). */
+/* Solve A x = b in place with the last factors (LDLᵀ or LU, S->fact_kind), b in band order (after a
+ * successful anc_factor / anc_tangent_factor). */
 void anc_solve(anc_sys *S, double *b)
 {
     const int n = S->nf, kl = S->kl, ku = S->ku;
@@ -874,7 +875,7 @@ static void record(anc_sys *S, anc_dyn *D, double U)
     D->n_rec = k + 1;
 }
 
-/* f(q0), the consistent initial acceleration M a0 = F − f(q0) on the free coordinates (LU of
+/* f(q0), the consistent initial acceleration M a0 = F − f(q0) on the free coordinates (factors of
  * the band mass matrix), and (record ≠ 0) the record at t. */
 int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
 {
@@ -896,9 +897,9 @@ int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
     return ANC_OK;
 }
 
-/* Policy 2 (co-rotated iteration matrix). The LU is kept from the factorisation state q_f; a
+/* Policy 2 (co-rotated iteration matrix). The factors are kept from the factorisation state q_f; a
  * later iteration at q_k solves with it in the frame of each node rotated since then:
- * Δq_node = R_node · LU⁻¹(R_nodeᵀ · residual)_node, R_node the planar rotation taking the node's
+ * Δq_node = R_node · A_f⁻¹(R_nodeᵀ · residual)_node, R_node the planar rotation taking the node's
  * r_x at q_f to its r_x at q_k, applied to every nodal vector pair of the node (r, r_x, …; a
  * vector with a fixed component, and a node without r_x, is not rotated). Exact for a rigid
  * rotation of the whole system: the stale matrix is K_f, and the current one is R K_f Rᵀ. On
