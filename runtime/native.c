@@ -238,24 +238,24 @@ static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double
     }
 }
 
-/* ab columns c0 … c1 − 1 ← cM · M (cM = 0: zero). */
-static void init_columns(anc_sys *S, int c0, int c1, double cM)
+/* Columns c0 … c1 − 1 of ab ← cM · M, or (lower ≠ 0) of lb ← cM · M's lower band (cM = 0: zero). */
+static void init_columns(anc_sys *S, int lower, int c0, int c1, double cM)
 {
     if (c1 <= c0) return;
-    const long a = (long)c0 * S->ldab, b = (long)c1 * S->ldab;
-    double *restrict ab = S->ab;
-    const double *restrict Mb = S->Mb;
+    const long ld = lower ? S->ldl : S->ldab, a = (long)c0 * ld, b = (long)c1 * ld;
+    double *restrict dst = lower ? S->lb : S->ab;
+    const double *restrict src = lower ? S->Ml : S->Mb;
     if (cM != 0.0)
-        for (long k = a; k < b; ++k) ab[k] = cM * Mb[k];
+        for (long k = a; k < b; ++k) dst[k] = cM * src[k];
     else
-        memset(ab + a, 0, sizeof(double) * (size_t)(b - a));
+        memset(dst + a, 0, sizeof(double) * (size_t)(b - a));
 }
 
 /* f(q) and ab = cK·K(q) + cM·M (reduced, band storage), unfactorised (anc_tangent_factor does
  * the same interleaved with the factorisation). */
 int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double cM)
 {
-    init_columns(S, 0, S->nf, cM);
+    init_columns(S, 0, 0, S->nf, cM);
     S->ab[(long)S->ldab * S->nf] = 0.0;  /* dummy slot */
     memset(f, 0, sizeof(double) * (size_t)S->n);
     for (int si = 0; si < S->nsets; ++si) {
@@ -606,19 +606,6 @@ int anc_factor(anc_sys *S)
  * The working set is a window of ~kl + ku columns and one element block, so the cost per
  * element does not grow when the band outgrows the caches. */
 
-/* lb columns c0 … c1 − 1 ← cM · M's lower band (cM = 0: zero). */
-static void init_lower(anc_sys *S, int c0, int c1, double cM)
-{
-    if (c1 <= c0) return;
-    const long a = (long)c0 * S->ldl, b = (long)c1 * S->ldl;
-    double *restrict lb = S->lb;
-    const double *restrict Ml = S->Ml;
-    if (cM != 0.0)
-        for (long k = a; k < b; ++k) lb[k] = cM * Ml[k];
-    else
-        memset(lb + a, 0, sizeof(double) * (size_t)(b - a));
-}
-
 /* Assemble every element block not yet assembled whose first band row is ≤ lim, into ab or
  * (lower ≠ 0) into lb, initialising the columns first (up to *cinit). */
 static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q, double *f, double cK, double cM,
@@ -633,11 +620,7 @@ static void assemble_upto(anc_sys *S, const int lim, int *cinit, const double *q
             int cmax = -1;
             for (int k = k0; k < k1; ++k) cmax = imax(cmax, s->emax[k]);
             const int upto = imin(n, cmax + 1);
-            if (upto > *cinit) {
-                if (lower) init_lower(S, *cinit, upto, cM);
-                else init_columns(S, *cinit, upto, cM);
-                *cinit = upto;
-            }
+            if (upto > *cinit) { init_columns(S, lower, *cinit, upto, cM); *cinit = upto; }
             jac_block(S, s, k0, k1, q, f, cK, lower);
             kpos[si] = k1;
         }
@@ -663,7 +646,7 @@ ANC_INLINE void tangent_lu_impl(anc_sys *S, const int kl, const int ku, const do
         assemble_upto(S, j < n ? j + kl : INT32_MAX, &cinit, q, f, cK, cM, 0);  /* j = n: the rest (all-fixed elements) */
         if (j == n) break;
         const int need = imin(n, j + kl + ku + 1);
-        if (need > cinit) { init_columns(S, cinit, need, cM); cinit = need; }
+        if (need > cinit) { init_columns(S, 0, cinit, need, cM); cinit = need; }
         S->dinv[j] = eliminate(n, kl, ku, S->ab, S->ipiv, j, &ju);
     }
 }
@@ -681,7 +664,7 @@ ANC_INLINE int tangent_ldl_impl(anc_sys *S, const int kd, const double *q, doubl
         assemble_upto(S, j < n ? j + kd : INT32_MAX, &cinit, q, f, cK, cM, 1);
         if (j == n) break;
         const int need = imin(n, j + kd + 1);
-        if (need > cinit) { init_lower(S, cinit, need, cM); cinit = need; }
+        if (need > cinit) { init_columns(S, 1, cinit, need, cM); cinit = need; }
         const double d = ldl_step(n, kd, ldl, S->lb, j);
         S->dinv[j] = d;
         if (!(d > 0.0)) return 0;
