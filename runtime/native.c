@@ -457,11 +457,13 @@ ANC_INLINE void factor_impl(const int n, const int kl, const int ku, double *res
     for (int j = 0; j < n; ++j) pivots[j] = eliminate(n, kl, ku, ab, ipiv, j, &ju);
 }
 
-/* The pivot test of runtime/linsolve.py (|U_jj| ≤ PIVOT_TOL · max |U_jj|, or not finite) on the
- * pivots in S->dinv, which become 1 / U_jj for the solves. */
+/* After an LU: the pivot test of runtime/linsolve.py (|U_jj| ≤ PIVOT_TOL · max |U_jj|, or not
+ * finite) on the pivots in S->dinv, which become 1 / U_jj for the solves. */
 static int finish_factor(anc_sys *S)
 {
     const int n = S->nf;
+    S->fact_kind = 0;
+    S->n_lu++;
     double *restrict d = S->dinv;
     S->n_bad = 0;
     double dmax = 0.0;
@@ -490,8 +492,6 @@ static int lu_factor(anc_sys *S)
     if (kl == 7 && ku == 7) factor_impl(n, 7, 7, S->ab, S->ipiv, S->dinv);
     else if (kl == 11 && ku == 11) factor_impl(n, 11, 11, S->ab, S->ipiv, S->dinv);
     else factor_impl(n, kl, ku, S->ab, S->ipiv, S->dinv);
-    S->fact_kind = 0;
-    S->n_lu++;
     return finish_factor(S);
 }
 
@@ -691,8 +691,6 @@ int anc_tangent_factor(anc_sys *S, const double *q, double *f, double cK, double
     if (kl == 7 && ku == 7) tangent_lu_impl(S, 7, 7, q, f, cK, cM);
     else if (kl == 11 && ku == 11) tangent_lu_impl(S, 11, 11, q, f, cK, cM);
     else tangent_lu_impl(S, kl, ku, q, f, cK, cM);
-    S->fact_kind = 0;
-    S->n_lu++;
     return finish_factor(S);
 }
 

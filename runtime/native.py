@@ -177,25 +177,20 @@ class _Context:
                      (f"e0b{k}", BLOCK * max(st.e0.shape[1], 1)), (f"parb{k}", BLOCK * max(st.par.shape[1], 1))]
             ilay += [(f"dof{k}", ne * nd), (f"pos{k}", ne * nd * nd), (f"lpos{k}", ne * nd * nd),
                      (f"order{k}", ne), (f"emin{k}", ne), (f"emax{k}", ne)]
-        fbuf, ibuf = np.zeros(sum(m for _, m in flay)), np.zeros(sum(m for _, m in ilay), np.int32)
+        foff, fsize = self._offsets(flay)
+        ioff, isize = self._offsets(ilay)
+        fbuf, ibuf = np.zeros(fsize), np.zeros(isize, np.int32)
         fptr, iptr = ptr(fbuf), ptr(ibuf, "int32_t")
-        F, I, off = {}, {}, 0
-        for name, m in flay:
-            F[name] = (off, m)
-            off += m
-        off = 0
-        for name, m in ilay:
-            I[name] = (off, m)
-            off += m
+
         def iv(name):
-            o, m = I[name]
+            o, m = ioff[name]
             return ibuf[o:o + m]
 
         def fp(name, shift=0):
-            return fptr + (F[name][0] + shift)
+            return fptr + (foff[name][0] + shift)
 
         def ip(name):
-            return iptr + I[name][0]
+            return iptr + ioff[name][0]
 
         self.sets = ffi.new("anc_set[]", nsets)
         for k, st in enumerate(system.sets):
@@ -244,7 +239,7 @@ class _Context:
         # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
         # to 64 bytes so that a planar-beam column (8 numbers) is one cache line
         S.use_ldl, S.ldl, S.fact_kind = int(kl == ku), ldl, 0
-        S.lb = fp("lb", (-(fbuf.ctypes.data + 8 * F["lb"][0]) % 64) // 8)
+        S.lb = fp("lb", (-(fbuf.ctypes.data + 8 * foff["lb"][0]) % 64) // 8)
         S.pivot_tol = linsolve.PIVOT_TOL
         lib.anc_prepare(S)
         S.fact_valid = 0
@@ -292,6 +287,15 @@ class _Context:
         S.rot_cs = ptr(np.zeros(2 * max(nn, 1)))
         S.rot_nnode, S.rot_npair = nn, npair
         self.rot_ready = True
+
+    @staticmethod
+    def _offsets(layout: list[tuple[str, int]]) -> tuple[dict[str, tuple[int, int]], int]:
+        """(name → (offset, entries), total) of arrays laid out one after another."""
+        out, o = {}, 0
+        for name, m in layout:
+            out[name] = (o, m)
+            o += m
+        return out, o
 
     @staticmethod
     def _f64(a: np.ndarray) -> np.ndarray:

@@ -150,12 +150,13 @@ def test_mass_matvec_keeps_the_nonzero_diagonals_and_equals_dense_M(name, kept, 
         assert B.S.nmd == kept
     assert B.S.nmd < p.kl + p.ku + 1
     assert B.S.mrep == rep
-    q, f = B.s.q0.copy(), np.zeros(B.s.n)
-    B.lib.anc_eval_tangent(B.S, B.P(q), B.P(f), 0.0, 1.0)
-    M = B.dense_ab()
     x = np.random.default_rng(3).standard_normal(n)
     xb = np.frombuffer(B.ffi.buffer(B.S.xb, 8 * n), dtype=np.float64)
     xb[:] = x
     y = np.zeros(n)
     B.lib.anc_mass_matvec(B.S, B.P(y))
+    # reference: system.M, the sparse sum of the element matrices M_FEM ⊗ I (not the band storage
+    # the product is compressed from), on the free coordinates in band order
+    g = B.ctx.bandg
+    M = B.s.M.toarray()[np.ix_(g, g)]
     assert np.allclose(y, M @ x, rtol=0, atol=1e-13 * np.abs(M).max() * np.abs(x).max())
