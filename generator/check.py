@@ -357,10 +357,11 @@ def check_mass(s: Subject) -> list[Check]:
             prod = sum((S[k, a] * S[k, b] for k in range(m)), sp.Integer(0))
             if prod == 0:
                 continue
-            # keyed before expanding: the m components of one pair s_i s_j give the same product,
-            # and expanding a composite element's piecewise products is most of this check's time
+            # the m components of one pair s_i s_j give the same product. Not expanded here: every
+            # domain's integrate takes products as they come (derive passes s_i s_j unexpanded),
+            # and expanding a composite element's piecewise products took most of this check's time
             if prod not in cache:
-                cache[prod] = dom.integrate(sp.expand(prod))
+                cache[prod] = dom.integrate(prod)
             M_def[a, b] = M_def[b, a] = rho * cache[prod]
     M_anc = sp.kronecker_product(s.deriv.M_FEM, sp.eye(m))
     diff = M_def - M_anc

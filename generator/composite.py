@@ -16,6 +16,8 @@ ANCF transform, w = N_e u_e + N_i u_i with u_i = T u_e; ``MacroBasis.elimination
 """
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -47,6 +49,7 @@ def _area(tri) -> sp.Rational:
 
 
 @lru_cache(maxsize=None)
+@functools.lru_cache(maxsize=4096)  # the same few (piece, i, j) recur in every energy and load integral
 def _moment(tri: tuple, i: int, j: int) -> sp.Rational:
     """∫ ξ^i η^j dξ dη over a reference triangle (exact): ξ, η in the area coordinates L2, L3 and
     ∫ L2^b L3^c dA = 2A b! c!/(b + c + 2)!."""
@@ -284,6 +287,20 @@ def _on_line(expr, A, B):
     return sp.Poly(e, s).all_coeffs() if e != 0 else []
 
 
+def _linear_row(e: sp.Expr, coef: tuple) -> list:
+    """The row [∂e/∂k for k in coef] of an expression linear and homogeneous in coef. Read from the
+    expanded terms (the constraint rows of a macro element have rational coefficients), and from
+    derivatives where a term is anything else."""
+    where = {k: i for i, k in enumerate(coef)}
+    row = [sp.Integer(0)] * len(coef)
+    for term, c in sp.expand(e).as_coefficients_dict().items():
+        i = where.get(term)
+        if i is None:
+            return [sp.diff(e, k) for k in coef]
+        row[i] += c
+    return row
+
+
 def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: int = 1,
              aspect: sp.Rational = sp.Integer(1)) -> MacroBasis:
     """The C¹ piecewise-polynomial basis on ``domain``'s pieces with corner DOFs (w, w_x, w_y).
@@ -323,7 +340,7 @@ def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: i
             dn = sp.diff(P[owners[0]], XI if A[0] == B[0] else ETA)
             cs = _on_line(dn, A, B)[::-1]  # ascending powers of s
             eqs += cs[normal_slope_degree + 1:]
-    Amat = sp.Matrix([[sp.diff(e, c) for c in coef] for e in eqs if e != 0])
+    Amat = sp.Matrix([_linear_row(e, coef) for e in eqs if e != 0])
     Z = sp.Matrix.hstack(*Amat.nullspace())  # coefficients of the constrained space, one column each
     rank = len(coef) - Z.cols
 
@@ -349,17 +366,23 @@ def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: i
         Zi = Z * sp.Matrix.hstack(*F.nullspace())
         Ze = Z * F.pinv()  # any right inverse works: the condensed basis is unique
         ka = sp.Rational(aspect) ** 2
+        # ∫_t Δu Δv dA is a bilinear form in the piece coefficients: with the Gram matrix of the
+        # monomials' Laplacians on each piece, H_t[k, l] = ∫_t Δm_k Δm_l, it is U_tᵀ H_t V_t (exact
+        # rationals, the same numbers as integrating each product, in a fraction of the time)
+        lap = [sp.Poly(sp.diff(mk, XI, 2) + ka * sp.diff(mk, ETA, 2), XI, ETA) for mk in mons]
+        gram = []
+        for tri in pieces:
+            H = sp.zeros(nm, nm)
+            for k in range(nm):
+                for l in range(k, nm):
+                    prod = lap[k] * lap[l]
+                    H[k, l] = H[l, k] = sum((cf * _moment(tri, p, q) for (p, q), cf in prod.terms()), sp.Integer(0))
+            gram.append(H)
+
         def energy_matrix(U, V):
             out = sp.zeros(U.cols, V.cols)
-            for t, tri in enumerate(pieces):
-                lu = [sum((U[nm * t + k, col] * mons[k] for k in range(nm)), sp.Integer(0)) for col in range(U.cols)]
-                lv = [sum((V[nm * t + k, col] * mons[k] for k in range(nm)), sp.Integer(0)) for col in range(V.cols)]
-                du = [sp.expand(sp.diff(f, XI, 2) + ka * sp.diff(f, ETA, 2)) for f in lu]
-                dv = [sp.expand(sp.diff(f, XI, 2) + ka * sp.diff(f, ETA, 2)) for f in lv]
-                for i in range(U.cols):
-                    for j in range(V.cols):
-                        poly = sp.Poly(du[i] * dv[j], XI, ETA)
-                        out[i, j] += sum((cf * _moment(tri, p, q) for (p, q), cf in poly.terms()), sp.Integer(0))
+            for t, H in enumerate(gram):
+                out += U[nm * t:nm * (t + 1), :].T * H * V[nm * t:nm * (t + 1), :]
             return out
         Kii, Kie = energy_matrix(Zi, Zi), energy_matrix(Zi, Ze)
         G = Ze - Zi * Kii.LUsolve(Kie)

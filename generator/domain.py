@@ -56,6 +56,11 @@ class Domain:
         return expr
 
     def evaluate(self, expr: sp.Expr, point: dict) -> sp.Expr:
+        # xreplace where it gives what subs gives (symbols replaced by values free of them): subs'
+        # generic matching was half of a plate's derivation
+        point = {k: sp.sympify(v) for k, v in point.items()}
+        if all(isinstance(k, sp.Symbol) for k in point) and not any(v.has(*point) for v in point.values()):
+            return sp.sympify(expr).xreplace(point)
         return sp.sympify(expr).subs(point)
 
     def is_admissible(self, expr: sp.Expr) -> bool:

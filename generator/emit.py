@@ -20,6 +20,7 @@ from typing import Iterator
 
 import jinja2
 import sympy as sp
+from sympy.printing.latex import LatexPrinter
 
 from .body import term_domain
 from .cprinter import ccode
@@ -284,26 +285,57 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
     return RenderedElement(cname, files, manifest)
 
 
-def _latex_matrix(M: sp.Matrix, names) -> str:
-    return sp.latex(M, symbol_names=names, mat_delim="[")
+class _MemoLatexPrinter(LatexPrinter):
+    """sympy's LaTeX printer, printing each distinct sub-expression once.
+
+    The formulas of an element repeat sub-expressions many times over: the entries of a symmetric
+    K_FEM twice, a triangle's area and edge terms in every entry, the energy's gradient inside its
+    Hessian. sympy prints each occurrence anew, and sorting the terms for printing dominated the
+    generation of the triangles (the Specht triangle's formulas.md took ~2/3 of its generation).
+    LatexPrinter keeps no state between sub-expressions, so a sub-expression prints the same
+    wherever it occurs, and the output is byte-identical (tests/test_determinism.py compares it).
+    """
+
+    def __init__(self, settings: dict) -> None:
+        super().__init__(settings)
+        self._memo: dict = {}
+
+    def _print(self, expr, **kwargs) -> str:
+        if kwargs:  # printed with extra context (e.g. an exponent): not the plain form
+            return super()._print(expr, **kwargs)
+        try:
+            hit = self._memo.get(expr)
+        except TypeError:  # unhashable (a mutable matrix)
+            return super()._print(expr)
+        if hit is None:
+            hit = self._memo[expr] = super()._print(expr)
+        return hit
 
 
-# LaTeX of identical expressions with the same symbol names, kept across elements in one process:
+# One printer per set of symbol names, kept across elements in one process:
 # every plate element shares the plate energy's W, ∂W/∂u and ∂²W/∂u², whose printing (≈ 2.5 s per
-# exact-curvature plate) dominated `ancfgen generate --all`. Output is unchanged.
-_LATEX_CACHE: dict = {}
+# exact-curvature plate) dominated `ancfgen generate --all`.
+_PRINTERS: dict = {}
+
+
+def _printer(names: dict) -> _MemoLatexPrinter:
+    key = tuple(sorted(((str(k), v) for k, v in names.items())))
+    pr = _PRINTERS.get(key)
+    if pr is None or len(pr._memo) > 200000:
+        if len(_PRINTERS) > 64:
+            _PRINTERS.clear()
+        pr = _PRINTERS[key] = _MemoLatexPrinter({"symbol_names": names, "mat_delim": "["})
+    return pr
+
+
+def _latex_matrix(M: sp.Matrix, names) -> str:
+    return _printer(names).doprint(sp.ImmutableMatrix(M))
 
 
 def _latex(e, names: dict) -> str:
     if isinstance(e, sp.MatrixBase):
         e = sp.ImmutableMatrix(e)
-    key = (e, tuple(sorted(((str(k), v) for k, v in names.items()))))
-    hit = _LATEX_CACHE.get(key)
-    if hit is None:
-        if len(_LATEX_CACHE) > 20000:
-            _LATEX_CACHE.clear()
-        hit = _LATEX_CACHE[key] = sp.latex(e, symbol_names=names)
-    return hit
+    return _printer(names).doprint(e)
 
 
 def render_formulas(deriv: Derivation, ctx: dict, ops: dict) -> str:

@@ -212,8 +212,8 @@ def test_condensation_of_a_clough_tocher_split_is_the_bending_condensation_for_e
     def second_derivatives(f):  # per piece: (w_xx, w_yy, w_xy) as polynomials with rational coefficients
         out = []
         for t in range(len(dom.pieces)):
-            p = sp.expand(dom.piece(f, t).xreplace(vals))
-            out.append([sp.Poly(sp.diff(p, *v), x, y) for v in ((x, x), (y, y), (x, y))])
+            p = sp.Poly(dom.piece(f, t).xreplace(vals), x, y)
+            out.append([p.diff(x).diff(x), p.diff(y).diff(y), p.diff(x).diff(y)])
         return out
 
     def integral(poly, t):
