@@ -33,11 +33,21 @@ def snapshot(folder: Path) -> dict[str, bytes]:
             if p.is_file() and "__pycache__" not in p.parts}
 
 
+def _committed_sympy() -> set[str]:
+    return {json.loads((ROOT / "generated" / n / "manifest.json").read_text())["sympy_version"] for n in BEAMS}
+
+
 @pytest.fixture(scope="module")
 def generated_twice(tmp_path_factory):
-    """Generate every built-in element in two concurrent subprocesses with different hash seeds."""
+    """Two generations of every built-in element under different hash seeds: a fresh one with
+    PYTHONHASHSEED=12345, and the committed generated/ when it was made with this sympy (it comes
+    from `ancfgen generate --all`, whose hash seed is random unless the caller fixed it; CI makes it
+    afresh before the tests), else a second fresh one with PYTHONHASHSEED=0. Each full generation
+    is about a minute of CPU: the committed copy saves one."""
+    reuse = _committed_sympy() == {sympy.__version__}
+    seeds = SEEDS[1:] if reuse else SEEDS[::-1]
     outs, procs = [], []
-    for seed in SEEDS:
+    for seed in seeds:
         out = tmp_path_factory.mktemp(f"seed{seed}")
         # one process each (--jobs 1): the two runs already fill two cores, and more workers on a
         # shared machine (pytest -n auto runs other tests meanwhile) only oversubscribe it
@@ -45,17 +55,20 @@ def generated_twice(tmp_path_factory):
         procs.append(subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
         outs.append(out)
     for p in procs:
-        stdout, stderr = p.communicate(timeout=1200)  # a hang guard, not a speed limit: ~100 s on a quiet 2-core machine
+        stdout, stderr = p.communicate(timeout=1200)  # a hang guard, not a speed limit: ~60 s on a quiet 2-core machine
         assert p.returncode == 0, stderr
-    return outs
+    return outs + ([ROOT / "generated"] if reuse else [])
 
 
 def test_hash_seed_does_not_change_output(generated_twice):
-    a, b = (snapshot(d) for d in generated_twice)
+    a, b = ({k: v for k, v in snapshot(d).items() if k.split("/")[0] in BEAMS} for d in generated_twice)
     assert sorted(a) == sorted(f"{n}/{f}" for n in BEAMS
                                for f in (f"{n}.c", f"{n}.h", "manifest.json", "formulas.md"))
+    assert sorted(b) == sorted(a)
     for fn in a:
-        assert a[fn] == b[fn], f"{fn} differs between PYTHONHASHSEED={SEEDS[0]} and {SEEDS[1]}"
+        assert a[fn] == b[fn], (f"{fn} differs between {generated_twice[0]} and {generated_twice[1]}, generated "
+                                "under different hash seeds: the output depends on the hash seed, or, if the "
+                                "second is generated/, it is out of date (`ancfgen generate --all`)")
 
 
 @pytest.mark.parametrize("name", BEAMS)
