@@ -27,17 +27,17 @@ EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencie
             "timoshenko"]
 
 # CPU seconds per job (generate + build from a warm cache + check; examples), from the CPU time of
-# a full `ancfgen demo` (session 5: 255 s in all) shared out by each job's measured time. Only used
+# each job run alone in a forked worker (session 6: 158 s for the elements in all). Only used
 # for the "time left" estimate and the job order, rescaled by the measured/estimated ratio of the
 # jobs already finished, so a slower machine still gets a fair guess.
-ESTIMATE_S = {"specht_triangle": 59, "clough_felippa_quad": 40, "fp_shell_48": 34, "bfs_plate": 21,
-              "morley_triangle": 18, "bfs_plate_linear": 14, "acm_plate": 11, "acm_plate_linear": 9,
-              "fp_beam3d_27_ecm": 5, "fp_beam3d_18_ecm": 5, "fp_beam3d_24_ecm": 3.5, "spatial_cable": 3.5,
-              "spatial_cable_gi": 3.5, "na_beam": 3, "fp_beam2d_12_ecm": 2.5, "fp_beam3d_24": 2.5,
-              "fp_beam3d_24_nh": 2, "planar_beam_gi": 2, "planar_beam": 2, "fp_beam3d_27": 2, "fp_beam3d_18": 1.5,
-              "fp_beam2d_12": 1.5}
+ESTIMATE_S = {"specht_triangle": 24.8, "clough_felippa_quad": 17.4, "fp_shell_48": 15.8,
+              "morley_triangle": 15.5, "bfs_plate": 12.5, "acm_plate": 8.5, "bfs_plate_linear": 8.5,
+              "acm_plate_linear": 5.4, "fp_beam3d_27_ecm": 5.4, "fp_beam3d_18_ecm": 4.3,
+              "fp_beam3d_24_ecm": 4.1, "fp_beam3d_24": 3.8, "fp_beam3d_24_nh": 3.8, "na_beam": 3.5,
+              "spatial_cable": 3.5, "spatial_cable_gi": 3.4, "fp_beam3d_27": 3.3, "fp_beam2d_12_ecm": 3.2,
+              "planar_beam": 3, "planar_beam_gi": 3, "fp_beam2d_12": 2.7, "fp_beam3d_18": 2.6}
 EXAMPLE_ESTIMATE_S = {"cantilever_gravity": 0.5, "elastica": 1, "pendulum": 1, "cantilever_frequencies": 0.5,
-                      "spatial_cable": 1, "plate": 1, "timoshenko": 5}
+                      "spatial_cable": 1, "plate": 2.5, "timoshenko": 5.5}
 QUICK_CHECKS = ("planar_beam", "spatial_cable", "acm_plate_linear")  # --quick: one element of each kind
 
 
