@@ -13,8 +13,12 @@ import pytest
 
 pytestmark = pytest.mark.skipif(os.name != "posix" or not Path("/proc").is_dir(), reason="POSIX with /proc")
 
+# The loader first takes Python's own Ctrl-C handler: a disposition of SIG_IGN survives exec, and
+# in the full suite the test twice ran in a pytest-xdist worker whose children started with SIGINT
+# ignored (the loader then never saw the signal and slept on). A user at a terminal has the default.
 LOADER = textwrap.dedent("""\
-    import sys
+    import signal, sys
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from ancfgen.runtime.compile import load_module
     load_module("kslow", "double slow(double a) { return a; }\\n", "double slow(double a);", cache_dir=sys.argv[1])
 """)
