@@ -42,6 +42,8 @@ class ContinuumEnergy(EnergyModel):
     poisson: str = "full"  # "full" | "split" (enhanced continuum mechanics, see svk_energy)
     shear_factor: sp.Expr = sp.Integer(1)  # factor k on the transverse shear moduli
     shear_order: int | None = None  # axial Gauss points of a separate transverse-shear term (None: not split off)
+    thickness: str = "full"  # "full" | "eas" (plates: enhanced assumed thickness strain, see svk_energy)
+    thickness_symbol: sp.Symbol | None = None  # the plate thickness h of an "eas" energy (a geometry parameter)
 
     def canonical(self) -> str:
         text = super().canonical()
@@ -57,7 +59,8 @@ def _unit(dim: int, a: int) -> tuple[int, ...]:
 
 def svk_energy(dim: int = 3, E: sp.Symbol | None = None, nu: sp.Symbol | None = None,
                rho: sp.Symbol | None = None, order: int = 3, poisson: str = "full",
-               shear_factor: str | None = None, shear_order: int | None = None) -> ContinuumEnergy:
+               shear_factor: str | None = None, shear_order: int | None = None, thickness: str = "full",
+               h: sp.Symbol | None = None) -> ContinuumEnergy:
     """St. Venant–Kirchhoff continuum, W = ½ (e − e0)ᵀ D (e − e0), e the Voigt Green–Lagrange strain.
 
     ``dim = 3``: e = [½(r_x·r_x − 1), ½(r_y·r_y − 1), ½(r_z·r_z − 1), r_y·r_z, r_x·r_z, r_x·r_y] and the
@@ -87,6 +90,19 @@ def svk_energy(dim: int = 3, E: sp.Symbol | None = None, nu: sp.Symbol | None = 
       along the axis — selective reduced integration against shear locking (n = 1 for the element linear
       along the axis). The split is exact: D has no normal–shear coupling.
 
+    - ``thickness="eas"`` (plate bodies only, PlateBody; ``h`` is the body's thickness symbol): an enhanced
+      assumed strain for the thickness strain against Poisson thickness locking (Büchter, Ramm & Roehl 1994). A
+      field linear in z (r = r̄ + z r_z) has E_zz = ½(r_z·r_z − 1) constant through the thickness, so bending
+      (E_xx, E_yy linear in z) meets σ_zz ≠ 0 and sees λ + 2μ instead of the plane-stress modulus. EAS adds
+      α ζ to E_zz (ζ = 2z/h; ∫ ζ dz = 0, so constant stresses are unaffected and the patch test holds), with
+      one α per in-plane quadrature point. W is quadratic in α, so α is condensed in closed form: with the
+      thickness rule of the plain element (2 points z = ±c, c = h/(2√3)) and E(z) = E0 + z E1 + z² E2, the
+      mean of the two points is W = ½ ēᵀ D ē + ½ c² E1ᵀ D̃ E1, ē = E0 + c² E2, where D̃ = D − D g gᵀ D/(gᵀ D g)
+      (g = the E_zz direction) has the plane-stress normal block E/(1 − ν²)[[1, ν], [ν, 1]]. One term
+      (``elastic``) on the mid-surface (one thickness point, z = 0) in the local quantities r_x, r_y, r_z,
+      r_xz, r_yz; its measures are E0 (6), E1 (5: E1_zz = 0) and E2 (3: xx, yy, xy), and D is the 14 × 14
+      matrix of that quadratic form (it carries h through c² = h²/12). ν = 0 gives the plain element exactly.
+
     Parameters: E, nu (kernel order: geometry, E, nu, rho); rho is the mass per unit volume.
     """
     if dim not in (2, 3):
@@ -98,9 +114,16 @@ def svk_energy(dim: int = 3, E: sp.Symbol | None = None, nu: sp.Symbol | None = 
     if shear_order is not None and (isinstance(shear_order, bool) or not isinstance(shear_order, int)
                                     or not 1 <= shear_order <= 20):
         raise ValueError(f"svk_energy: shear_order must be an integer in 1..20 or None, got {shear_order!r}")
+    if thickness not in ("full", "eas"):
+        raise ValueError(f"svk_energy: thickness must be 'full' or 'eas', got {thickness!r}")
+    if thickness == "eas" and (dim != 3 or poisson != "full" or shear_factor is not None or shear_order is not None):
+        raise ValueError("svk_energy: thickness='eas' is the plate (PlateBody) remedy; it needs dim = 3 and takes "
+                         "no beam option (poisson, shear_factor, shear_order)")
     E = E or sp.Symbol("E", positive=True)
     nu = nu or sp.Symbol("nu", real=True)
     rho = rho or sp.Symbol("rho", positive=True)
+    if thickness == "eas":
+        return _svk_eas_plate(E, nu, rho, order, h if h is not None else sp.Symbol("h", positive=True))
     m = dim
     cols = [local_symbols(_unit(dim, a), m) for a in range(dim)]  # F = [r_x, r_y(, r_z)]
     pairs = VOIGT_3D if dim == 3 else VOIGT_2D
@@ -169,6 +192,67 @@ def svk_energy(dim: int = 3, E: sp.Symbol | None = None, nu: sp.Symbol | None = 
         notes="Strains relative to the stress-free reference (e − e0; e0 = 0 for the straight reference body). "
               "rho is the mass per unit volume; the distributed load is per unit volume (gravity p = rho g).",
         plane="stress" if dim == 2 else "", poisson=poisson, shear_factor=k, shear_order=shear_order)
+
+
+def _svk_eas_plate(E: sp.Symbol, nu: sp.Symbol, rho: sp.Symbol, order: int, h: sp.Symbol) -> ContinuumEnergy:
+    """svk_energy(3, thickness="eas") on a plate body: the condensed EAS energy (see svk_energy)."""
+    zs = sp.Symbol("zeta_thickness", real=True)  # a placeholder for z, eliminated below
+    rx, ry, rz = (local_symbols(_unit(3, a), 3) for a in range(3))
+    rxz, ryz = local_symbols((1, 0, 1), 3), local_symbols((0, 1, 1), 3)
+    cols = [rx + zs * rxz, ry + zs * ryz, rz]  # F(z) of r = r̄ + z r_z
+    Ez = [sp.expand((_dot(cols[a], cols[a]) - 1) / 2 if a == b else _dot(cols[a], cols[b])) for a, b in VOIGT_3D]
+    coeff = [[sp.expand(e).coeff(zs, k) for e in Ez] for k in range(3)]
+    if any(sp.expand(e - sum(c[i] * zs**k for k, c in enumerate(coeff))) != 0 for i, e in enumerate(Ez)):
+        raise AssertionError("E(z) is not quadratic in z")  # F is linear in z, so E is quadratic
+    i1 = [i for i in range(6) if coeff[1][i] != 0]  # xx, yy, yz, xz, xy (E_zz is constant through the thickness)
+    i2 = [i for i in range(6) if coeff[2][i] != 0]  # xx, yy, xy
+    assert i1 == [0, 1, 3, 4, 5] and i2 == [0, 1, 5], (i1, i2)
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    D = sp.zeros(6, 6)
+    for i in range(3):
+        for j in range(3):
+            D[i, j] = lam + (2 * mu if i == j else 0)
+        D[i + 3, i + 3] = mu
+    g = sp.Matrix([0, 0, 1, 0, 0, 0])
+    Dt = (D - D * g * g.T * D / (g.T * D * g)[0, 0]).applyfunc(sp.simplify)  # α condensed: σ_zz-free bending
+    c2 = h**2 / 12  # c² of the 2-point thickness rule z = ±h/(2√3)
+    P = sp.zeros(6, len(i2))  # E2's entries into their Voigt slots
+    for k, i in enumerate(i2):
+        P[i, k] = 1
+    n0, n1, n2 = 6, len(i1), len(i2)
+    Dbig = sp.zeros(n0 + n1 + n2, n0 + n1 + n2)
+    Dbig[:n0, :n0] = D
+    Dbig[:n0, n0 + n1:] = c2 * D * P
+    Dbig[n0 + n1:, :n0] = c2 * P.T * D
+    Dbig[n0 + n1:, n0 + n1:] = c2**2 * P.T * D * P
+    Dbig[n0:n0 + n1, n0:n0 + n1] = c2 * Dt.extract(i1, i1)
+    voigt = [f"{COMPONENTS[a]}{COMPONENTS[b]}" for a, b in VOIGT_3D]
+    pre = ["E_" if a == b else "2E_" for a, b in VOIGT_3D]
+    names = ([f"{pre[i]}{voigt[i]}" for i in range(6)] + [f"d{pre[i]}{voigt[i]}/dz" for i in i1]
+             + [f"d2{pre[i]}{voigt[i]}/dz2/2" for i in i2])
+    measures = coeff[0] + [coeff[1][i] for i in i1] + [coeff[2][i] for i in i2]
+    derivs = [(1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1)]
+    term = EnergyTerm(
+        "elastic", derivs, measures, names, Dbig, "quadratic", order,
+        {"measure": r"\mathbf E(z) = \mathbf E_0 + z\mathbf E_1 + z^2\mathbf E_2,\quad \mathbf E = \tfrac12"
+                    r"(\mathbf F^T\mathbf F - \mathbf I),\quad \mathbf F = [\mathbf r_x + z\mathbf r_{xz},\ "
+                    r"\mathbf r_y + z\mathbf r_{yz},\ \mathbf r_z]",
+         "W": r"W = \tfrac12 \bar{\mathbf e}^T\mathbf D\,\bar{\mathbf e} + \tfrac{h^2}{24}\mathbf E_1^T"
+              r"\tilde{\mathbf D}\,\mathbf E_1,\quad \bar{\mathbf e} = \mathbf E_0 + \tfrac{h^2}{12}\mathbf E_2,"
+              r"\quad \tilde{\mathbf D} = \mathbf D - \frac{\mathbf D\mathbf g\mathbf g^T\mathbf D}"
+              r"{\mathbf g^T\mathbf D\mathbf g}\ \text{(EAS: } E_{zz} + \alpha\zeta\text{ condensed)}"},
+        section_points=1)
+    return ContinuumEnergy(
+        name="svk3d_eas_thickness",
+        description="St. Venant–Kirchhoff continuum on a plate body with an enhanced assumed thickness strain: "
+                    "E_zz + αζ (one α per in-plane point, condensed in closed form), so the bending part sees the "
+                    "plane-stress law; Green–Lagrange E(z) from F = [r_x + z r_xz, r_y + z r_yz, r_z] at the "
+                    "2-point thickness rule",
+        m=3, terms=[term], material=[E, nu], density=rho, linear_stiffness={},
+        notes="Strains relative to the stress-free reference (e − e0; e0 = 0 for the flat reference body). rho is "
+              "the mass per unit volume; the distributed load is per unit volume (gravity p = rho g). The measures "
+              "are the coefficients E0, E1, E2 of E(z) = E0 + z E1 + z² E2 on the mid-surface.",
+        thickness="eas", thickness_symbol=h)
 
 
 def neo_hookean_energy(E: sp.Symbol | None = None, nu: sp.Symbol | None = None, rho: sp.Symbol | None = None,
@@ -261,6 +345,8 @@ def small_strain_stiffness(proto, energy: ContinuumEnergy, subs: dict) -> np.nda
     split = energy.poisson == "split"
     sep = energy.shear_order is not None
     geo = {g: subs[g] for g in dom.geometry}
+    if getattr(energy, "thickness", "full") == "eas":
+        return _small_strain_eas(dom, energy, subs, grads, lam, mu, P, Q, eps, m, N)
     if (split or sep) and not hasattr(dom, "extents"):
         raise ValueError(f"the Poisson split and a separate shear rule are defined for beam bodies (BeamBody), "
                          f"not for {dom.canonical()}")
@@ -308,6 +394,45 @@ def small_strain_stiffness(proto, energy: ContinuumEnergy, subs: dict) -> np.nda
     return K.reshape(N * m, N * m)
 
 
+def _small_strain_eas(dom, energy: ContinuumEnergy, subs: dict, grads, lam, mu, P, Q, eps, m: int, N: int) -> np.ndarray:
+    """small_strain_stiffness of a plate body with the thickness EAS: the fields are linear in z, so
+    ε(u) = ε0 + z ε1 (ε0 = ε at z = 0, ε1 = ∂ε/∂z, ε1_zz = 0) and the plain form is ∫_A [h a(ε0, ε0') +
+    h³/12 a(ε1, ε1')] dA. The enhanced ζ-linear thickness strain, condensed, frees σ_zz of the z-linear part:
+    its form is the plane-stress one, a_ps(ε1, ε1') = λ* (ε1_xx + ε1_yy)(ε1'_xx + ε1'_yy) + 2μ Σ_(ab ≠ zz) ε1_ab ε1'_ab,
+    λ* = 2λμ/(λ + 2μ) = Eν/(1 − ν²). Exact integrals over the mid-surface."""
+    zc = dom.coordinates[2]
+    h = sp.sympify(energy.thickness_symbol).xreplace(subs)
+    geo = {g: subs[g] for g in dom.geometry}
+    if any(sp.degree(sp.expand(sp.diff(g, zc)), zc) > 0 for row in grads for g in row):
+        raise ValueError("the thickness-EAS reference needs shape functions at most linear in z")
+    g0 = [[g.xreplace({zc: 0}) for g in row] for row in grads]
+    g1 = [[sp.diff(g, zc) for g in row] for row in grads]
+    pairs = [(p, a, q, b) for p in range(N) for a in range(m) for q in range(N) for b in range(m) if (p, a) <= (q, b)]
+
+    def tensor(G_of, factor) -> np.ndarray:
+        G = np.zeros((N, m, N, m))
+        for p, a, q, b in pairs:  # z-free integrand: dom.integrate gives h ∫_A
+            v = factor * sp.sympify(dom.integrate(sp.expand(G_of[p][a] * G_of[q][b]))).xreplace(geo)
+            G[p, a, q, b] = G[q, b, p, a] = float(v)
+        return G
+
+    G0, G1 = tensor(g0, 1), tensor(g1, h**2 / 12)
+    lam_ps = 2 * lam * mu / (lam + 2 * mu)
+    K = np.zeros((N, m, N, m))
+    for c in range(m):
+        for d in range(m):
+            eu, ev = eps(P, c), eps(Q, d)
+            full = lam * P[c] * Q[d] + 2 * mu * sum(eu[a][b] * ev[a][b] for a in range(m) for b in range(m))
+            tr_u, tr_v = (P[c] if c < 2 else 0), (Q[d] if d < 2 else 0)
+            ps = lam_ps * tr_u * tr_v + 2 * mu * sum(eu[a][b] * ev[a][b] for a in range(m) for b in range(m)
+                                                     if (a, b) != (2, 2))
+            for form, G in ((full, G0), (ps, G1)):
+                form = sp.expand(form)
+                C = np.array([[float(form.coeff(P[a]).coeff(Q[b])) for b in range(m)] for a in range(m)])
+                K[:, c, :, d] += np.einsum("ab,paqb->pq", C, G)
+    return K.reshape(N * m, N * m)
+
+
 def _section_integral(dom, expr, geo: dict):
     """∫_A expr dA (times the thickness in 2-D) as a function of x, exact, at the geometry values."""
     expr = sp.expand(expr)
@@ -348,6 +473,8 @@ def check_linear_continuum(s) -> list:
         opts.append(f"transverse shear moduli × k = {sp.sympify(energy.shear_factor)}")
     if energy.shear_order is not None:
         opts.append(f"transverse shear with {energy.shear_order}-point Gauss–Legendre along x")
+    if getattr(energy, "thickness", "full") == "eas":
+        opts.append("thickness EAS: the z-linear strain part with the plane-stress form (σ_zz condensed)")
     kron = _kron_distance(s.K0, s.m)
     na = ("not applicable to a continuum element: r has no transverse component, and its stiffness couples "
           "the components through C; K(q0) is compared as a whole (linear_continuum)")

@@ -260,6 +260,16 @@ def _validate_energy(spec: ElementSpec) -> None:
             if len(split_quantity(d)[1]) != dom.dim:
                 raise PrototypeError(f"{where} needs derivative {d}, which does not fit the {dom.dim}D domain "
                                      f"of {proto.name}")
+    if getattr(energy, "thickness", "full") == "eas":
+        # the condensed EAS energy assumes z ∈ [−h/2, h/2] is the thickness and r linear in z (generator/continuum.py)
+        from .body import PlateBody, z as zc
+        if not isinstance(dom, PlateBody) or energy.thickness_symbol != dom.h:
+            raise PrototypeError(f"element {name}: the thickness EAS of energy {energy.name} is for a plate body "
+                                 f"(PlateBody) whose thickness is its h = {energy.thickness_symbol}; the prototype's "
+                                 f"domain is {dom.canonical()}")
+        if any(sp.degree(sp.expand(f), zc) > 1 for f in _shape_values(proto)):
+            raise PrototypeError(f"element {name}: the thickness EAS of energy {energy.name} needs shape functions at "
+                                 f"most linear in z (r = r̄ + z r_z); {proto.name} has higher powers of z")
     for kname, entry in energy.linear_stiffness.items():
         if not isinstance(kname, str) or not IDENTIFIER.match(kname):
             raise PrototypeError(f"element {name}: linear stiffness name {kname!r} is not an identifier")

@@ -311,9 +311,10 @@ def test_shell_strip_is_a_timoshenko_beam_with_nu0():
 
 
 def test_shell_thickness_locking_is_measured():
-    """A wide strip (W = 10 h, L = 20 h, 16 × 4 elements) in cylindrical bending, against Kirchhoff's
+    """A wide strip (W = 10 h, L = 20 h, 16 × 4 elements, free edges), against Kirchhoff's cylindrical bending
     PL³/(3 D W), D = Eh³/(12(1 − ν²)): ν = 0 within 0.1 %; ν = 0.3 8.1 % too stiff — the Poisson (thickness)
-    locking of a field linear through the thickness, which this element does not treat (EAS/ANS)."""
+    locking of a field linear through the thickness, partly: with free edges the strip can bend anticlastically, so
+    the reference is not exact for ν ≠ 0 (tests/test_fp_shell_eas.py has exact references and the EAS remedy)."""
     L, W, h, E = 20.0, 10.0, 1.0, 1.0
     for nu, lo, hi in ((0.0, -1e-3, 1e-3), (0.3, -0.085, -0.075)):
         w, P = shell_strip_tip(16, 4, L, W, h, E, nu)

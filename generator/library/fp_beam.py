@@ -21,6 +21,8 @@ The transform gives S = s ⊗ I_m, q = u ⊗ ℜ, and the energy is the St. Vena
   s = [1 − 3ξ² + 2ξ³, L(ξ − 2ξ² + ξ³), y(1 − ξ), 3ξ² − 2ξ³, L(ξ³ − ξ²), yξ].
 
 ``fp_beam3d_24_nh`` is the 3243 beam with the compressible neo-Hookean law instead (neo_hookean_energy).
+``fp_shell_48_eas`` is the 3443 shell with an enhanced assumed thickness strain (svk_energy's ``thickness="eas"``)
+against its Poisson thickness locking.
 
 Kernel parameters: L, b, h (section b × h; in 2-D the height h is along y and b is the thickness),
 E, nu, rho (mass per unit volume). Quadrature: 3 (cubic, quadratic) or 2 (linear) Gauss points along the axis
@@ -169,6 +171,10 @@ ELEMENTS = [
                 description="fully parameterised ANCF shell 3443 (48 DOF: r, r_x, r_y, r_z per corner), "
                             "St. Venant–Kirchhoff continuum; no treatment of thickness or shear locking"),
     # locking remedies (docs/fully_parameterised.md has the convergence table)
+    ElementSpec("fp_shell_48_eas", _shell48(), svk_energy(3, order=4, thickness="eas"),
+                description="fully parameterised ANCF shell 3443 (48 DOF: r, r_x, r_y, r_z per corner), "
+                            "St. Venant–Kirchhoff continuum with an enhanced assumed thickness strain (EAS, "
+                            "Büchter, Ramm & Roehl 1994) against Poisson thickness locking"),
     ElementSpec("fp_beam3d_24_ecm", _beam24(), svk_energy(3, order=3, poisson="split", shear_factor="cowper"),
                 description="fully parameterised spatial ANCF beam 3243 (24 DOF)" + _ECM),
     ElementSpec("fp_beam3d_18_ecm", _beam18(),
