@@ -11,7 +11,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import AncfgenError, ModelError
-from .post import beam_polyline
+from .post import beam_polyline, structural_dim
 
 
 def _plt():
@@ -34,7 +34,7 @@ def deformed_shapes(system, states: Sequence[np.ndarray], labels: Sequence[str],
                     title: str = "", reference: bool = True, axes=(0, 1)):
     """Centre lines of the beam sets for several states (projected on two axes for 3D); plate sets
     are left out (``plate_surface`` or ``vtk.write_vtu`` show them)."""
-    beams = [k for k, s in enumerate(system.sets) if s.el.dim == 1]
+    beams = [k for k, s in enumerate(system.sets) if structural_dim(s.el) == 1]
     if not beams:
         raise ModelError("deformed_shapes draws beam centre lines and the system has no beam set; "
                          "use plot.plate_surface or vtk.write_vtu for plates")
@@ -156,16 +156,17 @@ def plate_surface(system, q: np.ndarray, path: str | Path | None, title: str = "
                   points: int = 5, scale: float = 1.0):
     """The deformed mid-surface of a plate set in 3D (displacements × ``scale``, rounded by
     ``nice_scale`` and stated in the title), coloured by the true (unscaled) deflection w with a
-    colour bar. Rectangles are drawn as a ``points`` × ``points`` grid per element, triangles as
-    their subdivided reference triangle (``post.reference_cells``)."""
-    from .post import _set, reference_cells, reference_domain, sample_positions
+    colour bar. Rectangles (and the shells' plate bodies, drawn by their mid-surface z = 0) are drawn as a
+    ``points`` × ``points`` grid per element, triangles as their subdivided reference triangle
+    (``post.reference_cells``)."""
+    from .post import _set, centre_positions, reference_cells, reference_domain
     el = _set(system, q, set_index)[0].el
-    if el.dim != 2:
+    if structural_dim(el) != 2:
         raise ModelError(f"set {set_index} ({el.name}) is not a plate set; plot beams with deformed_shapes")
     plt = _plt()
     scale = nice_scale(scale) if scale != 1.0 else 1.0
-    r = sample_positions(system, q, points, set_index)
-    r0 = sample_positions(system, system.q0, points, set_index)
+    r = centre_positions(system, q, points, set_index)
+    r0 = centre_positions(system, system.q0, points, set_index)
     w_true = r[..., 2] - r0[..., 2]  # the colours show the true deflection, the shape the scaled one
     r = r0 + scale * (r - r0)
     fig = plt.figure(figsize=(7.2, 4.8))
@@ -173,7 +174,7 @@ def plate_surface(system, q: np.ndarray, path: str | Path | None, title: str = "
     wmin, wmax = float(w_true.min()), float(w_true.max())
     norm_w = plt.Normalize(wmin, wmax if wmax > wmin else wmin + 1e-30)
 
-    if reference_domain(el) == "rectangle":
+    if reference_domain(el) in ("rectangle", "platebody"):
         for e in range(r.shape[0]):
             g = r[e].reshape(points, points, 3)
             ax.plot_surface(g[..., 0], g[..., 1], g[..., 2], facecolors=plt.cm.viridis(norm_w(w_true[e].reshape(points, points))),
@@ -203,11 +204,11 @@ def plate_surface(system, q: np.ndarray, path: str | Path | None, title: str = "
 def static_result(system, result, path: str | Path | None = None, title: str = "", scale: float | None = None):
     """A StaticResult's state: beam centre lines with the undeformed shape, or the first plate set's
     surface (displacements magnified so the largest is 20 % of the plate's size, unless ``scale``)."""
-    if any(s.el.dim == 1 for s in system.sets):
+    if any(structural_dim(s.el) == 1 for s in system.sets):
         return deformed_shapes(system, [result.q], [f"load factor {result.load_factor:g}"], path, title)
-    from .post import sample_positions
-    r = sample_positions(system, result.q, 3, 0)
-    r0 = sample_positions(system, system.q0, 3, 0)
+    from .post import centre_positions
+    r = centre_positions(system, result.q, 3, 0)
+    r0 = centre_positions(system, system.q0, 3, 0)
     size = float(np.ptp(r0.reshape(-1, 3)[:, :2], axis=0).max())
     umax = float(np.max(np.abs(r - r0)))
     if scale is None:
@@ -247,12 +248,12 @@ def animate(system, states: Sequence[np.ndarray], times: Sequence[float], path: 
     ``nice_scale``), with the time in the title. ``post.states(system, result)`` gives the states of
     a DynamicResult that recorded every coordinate."""
     from matplotlib.animation import FuncAnimation, PillowWriter
-    from .post import sample_positions
+    from .post import centre_positions
     states = [np.asarray(q, dtype=float) for q in states]
     if not states or len(states) != len(times):
         raise ModelError(f"animate: {len(states)} states and {len(times)} times; give one time per state (≥ 1)")
     plt = _plt()
-    beams = [k for k, s in enumerate(system.sets) if s.el.dim == 1]
+    beams = [k for k, s in enumerate(system.sets) if structural_dim(s.el) == 1]
     if beams:
         fig, ax = plt.subplots(figsize=(6.4, 4.8))
         rs = [[beam_polyline(system, q, set_index=k) for k in beams] for q in states]
@@ -273,8 +274,8 @@ def animate(system, states: Sequence[np.ndarray], times: Sequence[float], path: 
             return lines
     else:
         scale = nice_scale(scale) if scale != 1.0 else 1.0
-        r0 = sample_positions(system, system.q0, points, 0)
-        frames = [r0 + scale * (sample_positions(system, q, points, 0) - r0) for q in states]
+        r0 = centre_positions(system, system.q0, points, 0)
+        frames = [r0 + scale * (centre_positions(system, q, points, 0) - r0) for q in states]
         z = np.concatenate([f[..., 2].ravel() for f in frames])
         # One surface over the whole mesh (matplotlib does not depth-sort separate surfaces, so one
         # per element lets the later elements cover the nearer ones): the sample points, merged

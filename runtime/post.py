@@ -18,6 +18,9 @@ Reference domains (from the manifest's ``prototype.domain``):
   in 3-D. The field is linear across the section, so its corners carry all of it;
 - platebody (the 3443 shell, PlateBody): (ξ, η, ζ) ∈ [0, 1]³, a ``points`` × ``points`` grid on the
   mid-surface × the two faces ζ ∈ {0, 1}: hexahedra.
+
+``centre_positions`` samples the body elements on their centre line (η = ζ = ½) or mid-surface (ζ = ½)
+instead, the line or surface the plots draw (``structural_dim``: 1 for beams, 2 for plates and shells).
 """
 from __future__ import annotations
 
@@ -47,6 +50,12 @@ def reference_domain(el) -> str:
         raise AncfgenError(f"{el.name}: domain {show(text)} does not match the element dimension {el.dim}; "
                            "the manifest is inconsistent — regenerate the element")
     return kind
+
+
+def structural_dim(el) -> int:
+    """1 for beams (an interval, or a beam body: a centre line), 2 for plates and shells (a rectangle, a
+    triangle, or a plate body: a mid-surface) — what the plots draw."""
+    return 1 if reference_domain(el) in ("interval", "beambody") else 2
 
 
 def _check_points(points) -> int:
@@ -87,6 +96,18 @@ def reference_points(el, points: int) -> np.ndarray:
         return _ref_grid(el.dim, k)
     j, i = np.nonzero(_lattice_index(k) >= 0)  # row-major: η (j) outer, ξ (i) inner — the sample order
     return np.column_stack([i, j]) / (k - 1.0)
+
+
+def centre_reference_points(el, points: int) -> np.ndarray:
+    """The reference points of the centre line (beams) or the mid-surface (plates, shells): ``reference_points``
+    of a line or plate element; for a body element the axial (in-plane) points of ``reference_points`` with the
+    cross-section (thickness) coordinates at ½, i.e. y = z = 0 (z = 0), the line (surface) of its nodes."""
+    k = _check_points(points)
+    kind = reference_domain(el)
+    if kind not in ("beambody", "platebody"):
+        return reference_points(el, k)
+    axis = _ref_grid(1 if kind == "beambody" else 2, k)
+    return np.column_stack([axis, np.full((axis.shape[0], el.dim - axis.shape[1]), 0.5)])
 
 
 def reference_cells(el, points: int) -> tuple[str, np.ndarray]:
@@ -141,8 +162,20 @@ def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0)
     (n_el, 2 points², m) for plate bodies: r(ξ) = Σ_i s_i(ξ) q_i.
     """
     s, q = _set(system, q, set_index)
+    return _positions(system, s, q, reference_points(s.el, points))
+
+
+def centre_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
+    """r on the centre line or mid-surface of every element of a set (``centre_reference_points``):
+    (n_el, points, m) for beams and beam bodies, (n_el, points², m) for rectangles and plate bodies,
+    (n_el, points(points + 1)/2, m) for triangles. For line and plate elements it is ``sample_positions``."""
+    s, q = _set(system, q, set_index)
+    return _positions(system, s, q, centre_reference_points(s.el, points))
+
+
+def _positions(system, s, q: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """r(ξ) = Σ_i s_i(ξ) q_i at the reference points ξ of every element of the set s."""
     el, m = s.el, system.model.m
-    xi = reference_points(el, points)
     qe = q[s.dof_map].reshape(s.n, el.n_shape, m)
     out = np.empty((s.n, xi.shape[0], m))
     # elements with identical parameters share one table (uniform meshes: a single evaluation;
@@ -167,12 +200,13 @@ def sample_mesh(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> t
 
 
 def beam_polyline(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
-    """The deformed centre line of a beam set as one (n_points, m) polyline (shared nodes once)."""
+    """The deformed centre line of a beam set as one (n_points, m) polyline (shared nodes once); for the fully
+    parameterised beams (beam bodies) the line y = z = 0 of the nodes, r(x, 0, 0)."""
     el = _set(system, q, set_index)[0].el
-    if el.dim != 1:
+    if structural_dim(el) != 1:
         raise ModelError(f"set {set_index} ({el.name}) is not a beam set: sample it with sample_positions or "
                          "sample_mesh, plot it with plot.plate_surface, or write it with vtk.write_vtu")
-    r = sample_positions(system, q, points, set_index)
+    r = centre_positions(system, q, points, set_index)
     return np.concatenate([r[0]] + [ri[1:] for ri in r[1:]], axis=0)
 
 

@@ -80,3 +80,79 @@ def test_planar_beam_body_is_quads_and_the_shell_is_hexahedra(tmp_path):
     back = meshio.read(path)
     assert back.cells[0].type == "hexahedron" and back.cells[0].data.shape == cells.shape
     np.testing.assert_allclose(back.points, r)
+
+
+def _linear_solve(system) -> np.ndarray:
+    """Δq = K(q0)⁻¹ F on the free coordinates: the small-deflection solution."""
+    import scipy.sparse.linalg as spla
+    K = system.reduce(system.stiffness_matrix(system.q0)).tocsc()
+    dq = np.zeros(system.n)
+    dq[system.free] = spla.spsolve(K, system.F_ext[system.free])
+    return dq
+
+
+def test_beam_body_centre_line_is_the_timoshenko_deflection(tmp_path):
+    """post.beam_polyline of a fully parameterised beam is its line y = z = 0: a cantilever (fp_beam3d_24_ecm, 16
+    elements, L/h = 10, ν = 0.3) under a small tip force P along z against Timoshenko's deflection curve
+    w(x) = P x²(3L − x)/(6EI) + P x/(κGA) (Cowper's κ) at every sample point, within 0.3 % of the tip value
+    (the mesh error is −0.1 % at the tip); the undeformed line is the axis itself. The plots draw it."""
+    from ancfgen.runtime import plot
+    Lb, b, h, E, nu, P = 1.0, 0.1, 0.1, 1.0, 0.3, 1e-7
+    m = Model(3)
+    beam = add_body_beam_line(m, "fp_beam3d_24_ecm", 16, (0.0, 0.0, 0.0), (Lb, 0.0, 0.0), b=b, h=h, E=E, nu=nu, rho=1.0)
+    m.clamp(beam.first)
+    m.add_nodal_force(beam.last, (0.0, 0.0, P))
+    s = m.build()
+    r0 = post.beam_polyline(s, s.q0, 5)
+    assert r0.shape == (16 * 4 + 1, 3)
+    np.testing.assert_allclose(r0[:, 1:], 0.0, atol=1e-15)
+    np.testing.assert_allclose(r0[:, 0], np.linspace(0.0, Lb, 65), atol=1e-14)
+    q = s.q0 + _linear_solve(s)
+    r = post.beam_polyline(s, q, 5)
+    x = r0[:, 0]
+    I, A, G = b * h**3 / 12, b * h, E / (2 * (1 + nu))
+    kappa = 10 * (1 + nu) / (12 + 11 * nu)
+    w = P * x**2 * (3 * Lb - x) / (6 * E * I) + P * x / (kappa * G * A)
+    assert np.max(np.abs(r[:, 2] - w)) < 3e-3 * w[-1]
+    assert plot.deformed_shapes(s, [q], ["tip force"], tmp_path / "beam.png", axes=(0, 2)).stat().st_size > 1000
+
+
+def test_shell_mid_surface_is_the_plate_solution(tmp_path):
+    """post.centre_positions of the 3443 shell is its mid-surface z = 0 (plot.plate_surface draws it): a hard simply
+    supported square plate (fp_shell_48_eas, 8 × 8, a/h = 20, ν = 0.3) under a uniform load q, against the
+    Navier series of Kirchhoff's w(x, y) plus Mindlin's 𝓜/(κGh) at every sample point, within 1.5 % of the centre
+    deflection (measured −1.2 % at the centre)."""
+    from ancfgen.runtime import plot
+    from ancfgen.runtime.body_plate import add_body_plate_grid
+    a, h, E, nu, qz, n = 20.0, 1.0, 1.0, 0.3, 1e-6, 8
+    m = Model(3)
+    g = add_body_plate_grid(m, "fp_shell_48_eas", n, n, a, a, h=h, E=E, nu=nu, rho=1.0)
+    for j in range(n + 1):
+        for i in range(n + 1):
+            node = int(g.nodes[j, i])
+            if i in (0, n) or j in (0, n):
+                m.fix(node, "r")
+            if i in (0, n):
+                m.fix(node, "r_y", [2])
+                m.fix(node, "r_z", [1])
+            if j in (0, n):
+                m.fix(node, "r_x", [2])
+                m.fix(node, "r_z", [0])
+    m.add_distributed_load(g.elements, (0.0, 0.0, qz / h))
+    s = m.build()
+    r0 = post.centre_positions(s, s.q0, 4)
+    assert r0.shape == (n * n, 16, 3)
+    np.testing.assert_allclose(r0[..., 2], 0.0, atol=1e-15)
+    q = s.q0 + _linear_solve(s)
+    r = post.centre_positions(s, q, 4).reshape(-1, 3)
+    X, Y = r0.reshape(-1, 3)[:, 0], r0.reshape(-1, 3)[:, 1]
+    D, G, kappa = E * h**3 / (12 * (1 - nu**2)), E / (2 * (1 + nu)), 5 / 6
+    w = np.zeros_like(X)
+    for mm in range(1, 200, 2):
+        for nn in range(1, 200, 2):
+            lam2 = (mm * np.pi / a) ** 2 + (nn * np.pi / a) ** 2
+            qmn = 16 * qz / (np.pi**2 * mm * nn)
+            w += qmn * (1 / (D * lam2**2) + 1 / (lam2 * kappa * G * h)) * np.sin(mm * np.pi * X / a) * np.sin(nn * np.pi * Y / a)
+    assert np.max(np.abs(r[:, 2] - w)) < 0.015 * w.max()
+    assert plot.plate_surface(s, q, tmp_path / "shell.png", scale=1e3).stat().st_size > 1000
+    assert plot.static_result(s, type("R", (), {"q": q, "load_factor": 1.0})(), tmp_path / "st.png").stat().st_size > 1000
