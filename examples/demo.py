@@ -35,7 +35,7 @@ ESTIMATE_S = {"specht_triangle": 59, "clough_felippa_quad": 40, "fp_shell_48": 3
               "fp_beam3d_27_ecm": 5, "fp_beam3d_18_ecm": 5, "fp_beam3d_24_ecm": 3.5, "spatial_cable": 3.5,
               "spatial_cable_gi": 3.5, "na_beam": 3, "fp_beam2d_12_ecm": 2.5, "fp_beam3d_24": 2.5,
               "fp_beam3d_24_nh": 2, "planar_beam_gi": 2, "planar_beam": 2, "fp_beam3d_27": 2, "fp_beam3d_18": 1.5,
-              "fp_beam2d_12": 1.5, "fp_shell_48_eas": 45}
+              "fp_beam2d_12": 1.5, "fp_shell_48_eas": 45, "fp_beam3d_24_ellipse": 4}
 EXAMPLE_ESTIMATE_S = {"cantilever_gravity": 0.5, "elastica": 1, "pendulum": 1, "cantilever_frequencies": 0.5,
                       "spatial_cable": 1, "plate": 1, "timoshenko": 5}
 QUICK_CHECKS = ("planar_beam", "spatial_cable", "acm_plate_linear")  # --quick: one element of each kind

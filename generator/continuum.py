@@ -362,10 +362,7 @@ def small_strain_stiffness(proto, energy: ContinuumEnergy, subs: dict) -> np.nda
     G_vol = tensor(lambda e: sp.sympify(dom.integrate(sp.expand(e))).xreplace(geo))
     regions = {"volume": G_vol}
     if split or sep:  # the centre line of a beam body: x ∈ [0, L], y = z = 0, section area b h
-        area = sp.Integer(1)
-        for ext in dom.extents:
-            area *= ext
-        area = (area * dom.thickness).xreplace(geo)
+        area = sp.sympify(dom.section_area()).xreplace(geo)
         centre = {c: 0 for c in coords[1:]}
         L = sp.sympify(dom.L).xreplace(geo)
         x = coords[0]
@@ -435,11 +432,7 @@ def _small_strain_eas(dom, energy: ContinuumEnergy, subs: dict, grads, lam, mu, 
 
 def _section_integral(dom, expr, geo: dict):
     """∫_A expr dA (times the thickness in 2-D) as a function of x, exact, at the geometry values."""
-    expr = sp.expand(expr)
-    for c, ext in zip(dom.coordinates[1:], dom.extents):
-        e = sp.sympify(ext).xreplace(geo)
-        expr = sp.integrate(expr, (c, -e / 2, e / 2))
-    return sp.expand(expr * sp.sympify(dom.thickness).xreplace(geo))
+    return sp.expand(sp.sympify(dom.integrate_section(expr)).xreplace(geo))
 
 
 def prototype_stiffness(s) -> np.ndarray:

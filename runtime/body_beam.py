@@ -36,8 +36,9 @@ def section_axes(t: np.ndarray, m: int, up: Sequence[float] | None = None) -> tu
 def add_body_beam_line(model: Model, element, n: int, start: Sequence[float], end: Sequence[float], *,
                        b: float, h: float, up: Sequence[float] | None = None, **section) -> BeamMesh:
     """n equal fully parameterised beam elements from ``start`` to ``end`` with a b × h rectangular section
-    (b along e_y, h along e_z; in 2-D h along e_y and b the thickness), see ``section_axes``. Section data:
-    E, nu, rho (mass per unit volume)."""
+    (b along e_y, h along e_z; in 2-D h along e_y and b the thickness), see ``section_axes``; for an element on an
+    elliptic section (fp_beam3d_24_ellipse) b and h are its diameters. Section data: E, nu, rho (mass per unit
+    volume)."""
     from .element import Element, load_element
     el = element if isinstance(element, Element) else load_element(element)
     _check_n(n)
@@ -82,7 +83,9 @@ def add_tip_torque(model: Model, node: int, torque: float, b: float, h: float) -
     linear traction p = (T/J_p)(−z e_y + y e_z) over the b × h section, J_p = I_y + I_z, with e_y, e_z the
     node's reference section directions (r_y, r_z normalised). Its virtual work on r = r_c + y r_y + z r_z
     gives the generalised forces Q(r_y) = T I_z/J_p e_z and Q(r_z) = −T I_y/J_p e_y (I_z = ∫y² dA = h b³/12,
-    I_y = ∫z² dA = b h³/12): for a rigid rotation δθ of the section about e_x = e_y × e_z the work is T δθ."""
+    I_y = ∫z² dA = b h³/12): for a rigid rotation δθ of the section about e_x = e_y × e_z the work is T δθ.
+    Only I_z/J_p = b²/(b² + h²) enters, which is the same for an elliptic section of diameters b, h
+    (I_z = π b³h/64, I_y = π b h³/64), so this serves both shapes."""
     if model.m != 3:
         raise ModelError("a torque about the beam axis needs a 3-D model")
     for what, v in (("torque", torque), ("b", b), ("h", h)):
@@ -104,7 +107,8 @@ def add_distributed_torque(model: Model, mesh: BeamMesh, torque: float) -> None:
     ``add_body_beam_line``: at every x the linear traction of ``add_tip_torque``, so the generalised forces are
     Q_i = ∫_0^L (T/J_p) [I_z ∂s_i/∂y e_z − I_y ∂s_i/∂z e_y]_(y = z = 0) dx (on the components of q_i), with e_y, e_z
     the reference section directions. ∂s/∂y, ∂s/∂z are exact differences of the compiled shape kernel (s is
-    linear in y and z), the x integral is 4-point Gauss–Legendre (exact for s of degree ≤ 7 in x)."""
+    linear in y and z), the x integral is 4-point Gauss–Legendre (exact for s of degree ≤ 7 in x). As for
+    ``add_tip_torque`` only I_z/J_p enters, so elliptic sections are served too."""
     es = mesh.elements
     el = es.element
     if model.m != 3:

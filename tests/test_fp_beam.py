@@ -27,9 +27,11 @@ MAT = {"E": 2.1, "nu": 0.3, "rho": 1.3}
 
 
 def volume(spec) -> float:
-    """The reference volume of the element's body, from its geometry (L b h or a b h)."""
+    """The reference volume of the element's body, from its geometry (L b h or a b h; L π b h/4 for an elliptic
+    section of diameters b, h)."""
     names = {str(g) for g in spec.prototype.domain.geometry}
-    return GEO["b"] * GEO["h"] * (GEO["L"] if "L" in names else GEO["a"])
+    shape = np.pi / 4 if getattr(spec.prototype.domain, "section", "rectangle") == "ellipse" else 1.0
+    return shape * GEO["b"] * GEO["h"] * (GEO["L"] if "L" in names else GEO["a"])
 
 
 def par_of(el, **over):

@@ -21,6 +21,8 @@ The transform gives S = s ⊗ I_m, q = u ⊗ ℜ, and the energy is the St. Vena
   s = [1 − 3ξ² + 2ξ³, L(ξ − 2ξ² + ξ³), y(1 − ξ), 3ξ² − 2ξ³, L(ξ³ − ξ²), yξ].
 
 ``fp_beam3d_24_nh`` is the 3243 beam with the compressible neo-Hookean law instead (neo_hookean_energy).
+``fp_beam3d_24_ellipse`` is the 3243 beam on an elliptic section (BeamBody(section="ellipse"): diameters b, h, the
+4-point disk rule), with the Poisson split and no shear factor.
 ``fp_shell_48_eas`` is the 3443 shell with an enhanced assumed thickness strain (svk_energy's ``thickness="eas"``)
 against its Poisson thickness locking.
 
@@ -52,19 +54,20 @@ def _hermite(L, xi):
     return [1 - 3 * xi**2 + 2 * xi**3, L * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3, L * (xi**3 - xi**2)]
 
 
-def _beam24() -> Prototype:
-    dom = BeamBody(dim=3)
+def _beam24(section: str = "rectangle") -> Prototype:
+    dom = BeamBody(dim=3, section=section)
     L = dom.L
     xi = x / L
     h1, h2, h3, h4 = _hermite(L, xi)
     return Prototype(
-        name="fp_hermite_body3d",
+        name="fp_hermite_body3d" + ("" if section == "rectangle" else "_" + section),
         domain=dom,
         nodes=[{x: 0, y: 0, z: 0}, {x: L, y: 0, z: 0}],
         dofs=[Dof(0, "w"), Dof(0, "w_x"), Dof(0, "w_y"), Dof(0, "w_z"),
               Dof(1, "w"), Dof(1, "w_x"), Dof(1, "w_y"), Dof(1, "w_z")],
         shape_functions=[h1, h2, y * (1 - xi), z * (1 - xi), h3, h4, y * xi, z * xi],
-        description="continuum beam body, Hermite cubic in x for (w, w_x), linear in y, z (w_y, w_z linear along x)",
+        description="continuum beam body" + ("" if section == "rectangle" else f" ({section} section)")
+                    + ", Hermite cubic in x for (w, w_x), linear in y, z (w_y, w_z linear along x)",
         reference=_REF_24,
         completeness=1,
     )
@@ -177,6 +180,10 @@ ELEMENTS = [
                             "Büchter, Ramm & Roehl 1994) against Poisson thickness locking"),
     ElementSpec("fp_beam3d_24_ecm", _beam24(), svk_energy(3, order=3, poisson="split", shear_factor="cowper"),
                 description="fully parameterised spatial ANCF beam 3243 (24 DOF)" + _ECM),
+    ElementSpec("fp_beam3d_24_ellipse", _beam24("ellipse"), svk_energy(3, order=3, poisson="split"),
+                description="fully parameterised spatial ANCF beam 3243 (24 DOF) with an elliptic (circular) section of "
+                            "diameters b, h; Poisson split (Nachbagauer et al. 2013), transverse shear moduli unscaled "
+                            "(so the torsion of a circle is Saint-Venant's)"),
     ElementSpec("fp_beam3d_18_ecm", _beam18(),
                 svk_energy(3, order=2, poisson="split", shear_factor="cowper", shear_order=1),
                 description="fully parameterised spatial ANCF beam, linear along the axis (18 DOF)" + _ECM
