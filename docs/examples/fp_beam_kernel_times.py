@@ -1,7 +1,7 @@
-"""Kernel times of the fully parameterised beams: µs per element for the batched force and force + Jacobian
+"""Kernel times of the fully parameterised beams and shells: µs per element for the batched force and force + Jacobian
 kernels (median of 20 calls on a batch of 4000 elements at random large-deformation states).
 
-Run: python docs/examples/fp_beam_kernel_times.py
+Run: python docs/examples/fp_beam_kernel_times.py [NAME ...]  (default: all of ELEMENTS)
 """
 from __future__ import annotations
 
@@ -12,15 +12,15 @@ import numpy as np
 from ancfgen.runtime.element import load_element
 
 ELEMENTS = ["fp_beam2d_12", "fp_beam2d_12_ecm", "fp_beam3d_18", "fp_beam3d_18_ecm", "fp_beam3d_24", "fp_beam3d_24_ecm",
-            "fp_beam3d_27", "fp_beam3d_27_ecm"]
-VALUES = {"L": 0.1, "b": 0.01, "h": 0.01, "E": 2.1e11, "nu": 0.3, "rho": 7850.0}
+            "fp_beam3d_27", "fp_beam3d_27_ecm", "fp_beam3d_24_ellipse", "fp_shell_48", "fp_shell_48_eas"]
+VALUES = {"L": 0.1, "a": 0.1, "b": 0.01, "h": 0.01, "E": 2.1e11, "nu": 0.3, "rho": 7850.0}
 
 
-def main(n: int = 4000, repeat: int = 20) -> None:
+def main(names: list[str] | None = None, n: int = 4000, repeat: int = 20) -> None:
     rng = np.random.default_rng(0)
     print("| element | DOF | quadrature points | force µs/element | force + Jacobian µs/element |")
     print("|---|---|---|---|---|")
-    for name in ELEMENTS:
+    for name in names or ELEMENTS:
         el = load_element(name)
         par = np.tile([VALUES[p] for p in el.params], (n, 1))
         q = 0.05 * rng.standard_normal((n, el.ndof))
@@ -43,4 +43,5 @@ def main(n: int = 4000, repeat: int = 20) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    main(sys.argv[1:])
