@@ -27,7 +27,7 @@ EXAMPLES = ["cantilever_gravity", "elastica", "pendulum", "cantilever_frequencie
             "timoshenko"]
 
 # CPU seconds per job (generate + build from a warm cache + check; examples), from the CPU time of
-# each job run alone in a forked worker (session 6: 158 s for the elements in all). Only used
+# each job run alone in a forked worker (session 6: 178 s for the elements in all). Only used
 # for the "time left" estimate and the job order, rescaled by the measured/estimated ratio of the
 # jobs already finished, so a slower machine still gets a fair guess.
 ESTIMATE_S = {"specht_triangle": 24.8, "clough_felippa_quad": 17.4, "fp_shell_48": 15.8,
@@ -36,7 +36,7 @@ ESTIMATE_S = {"specht_triangle": 24.8, "clough_felippa_quad": 17.4, "fp_shell_48
               "fp_beam3d_24_ecm": 4.1, "fp_beam3d_24": 3.8, "fp_beam3d_24_nh": 3.8, "na_beam": 3.5,
               "spatial_cable": 3.5, "spatial_cable_gi": 3.4, "fp_beam3d_27": 3.3, "fp_beam2d_12_ecm": 3.2,
               "planar_beam": 3, "planar_beam_gi": 3, "fp_beam2d_12": 2.7, "fp_beam3d_18": 2.6,
-              "fp_shell_48_eas": 0, "fp_beam3d_24_ellipse": 0}
+              "fp_shell_48_eas": 15.9, "fp_beam3d_24_ellipse": 4.4}
 EXAMPLE_ESTIMATE_S = {"cantilever_gravity": 0.5, "elastica": 1, "pendulum": 1, "cantilever_frequencies": 0.5,
                       "spatial_cable": 1, "plate": 2.5, "timoshenko": 5.5}
 QUICK_CHECKS = ("planar_beam", "spatial_cable", "acm_plate_linear")  # --quick: one element of each kind
