@@ -93,7 +93,17 @@ class Interval(Domain):
         self.geometry = (self.L,)
 
     def integrate(self, expr):
-        return sp.integrate(sp.expand(expr), (x, 0, self.L))
+        # Term by term, c x^k → c L^(k+1)/(k+1), when every term of the expanded integrand is a
+        # monomial in x (every product of shape functions and their derivatives is): the result of
+        # sp.integrate, term for term, without its general machinery (half of a beam's derivation)
+        e = sp.expand(expr)
+        out = []
+        for t in sp.Add.make_args(e):
+            c, k = t.as_coeff_exponent(x)
+            if c.has(x) or not (k.is_Integer and k >= 0):
+                return sp.integrate(e, (x, 0, self.L))
+            out.append(c * self.L ** (k + 1) / (k + 1))
+        return sp.Add(*out)
 
     def to_material(self, reference):
         return {x: self.L * reference[0]}
