@@ -117,6 +117,8 @@ class CompositeRectangle(Rectangle):
                 if u != t and all(s > 0 for s in _sides(other, *g)):
                     raise ValueError(f"sub-triangles {t} and {u} overlap")
         self.chi = sp.symbols(f"chi1:{len(self.pieces) + 1}", real=True)
+        self._chi_positions: dict = {}  # integrand symbols → positions of the χ's (_moment)
+        self._moments: dict = {}  # (piece or −1 for all, i, j) → ∫ ξ^i η^j (_moment)
         self.indicators = self.chi  # Rectangle.integrate then works piece by piece (_moment)
         self.internal_symbols = self.chi
         self.extra_symbols = self.chi  # allowed in shape functions (Prototype.validate)
@@ -178,8 +180,8 @@ class CompositeRectangle(Rectangle):
 
     def evaluate(self, expr, point):
         expr = sp.sympify(expr)
-        if all(c in point for c in self.chi):
-            return expr.subs(point)
+        if all(c in point for c in self.chi):  # a quadrature point: symbols → values free of them
+            return super().evaluate(expr, point)
         # the geometry may be symbolic (a node {x: a, y: 0}) or given in the point itself
         a, b = sp.sympify(self.a).subs(point), sp.sympify(self.b).subs(point)
         t = self.piece_of(sp.sympify(point[x]) / a, sp.sympify(point[y]) / b)
@@ -199,7 +201,9 @@ class CompositeRectangle(Rectangle):
         """∫_{T_t} ξ^i η^j dξ dη for a monomial with χ_t (∫_{T_t} x^i y^j = a^(i+1) b^(j+1) × this); a
         χ-free monomial counts on every piece, one with two different χ's nowhere. Clears the χ
         exponents in ``net``."""
-        ichi = [syms.index(c) for c in self.chi]
+        ichi = self._chi_positions.get(syms)
+        if ichi is None:  # one lookup per integrand's symbol set, not per monomial
+            ichi = self._chi_positions[syms] = [syms.index(c) for c in self.chi]
         if any(net[k] < 0 for k in ichi):
             raise ValueError(f"{expr} divides by a piece indicator χ_t: not a piecewise polynomial")
         on = [t for t, k in enumerate(ichi) if net[k]]
@@ -207,9 +211,13 @@ class CompositeRectangle(Rectangle):
             net[k] = 0
         if len(on) > 1:
             return None
-        m = sum((_moment(tri, i, j) for tri in self.pieces), sp.Integer(0)) if not on \
-            else _moment(self.pieces[on[0]], i, j)
-        return QQ(int(m.p), int(m.q))
+        key = (on[0] if on else -1, i, j)
+        hit = self._moments.get(key)
+        if hit is None:
+            m = sum((_moment(tri, i, j) for tri in self.pieces), sp.Integer(0)) if not on \
+                else _moment(self.pieces[on[0]], i, j)
+            hit = self._moments[key] = QQ(int(m.p), int(m.q))
+        return hit
 
     def _integrate_fallback(self, expr):
         out = sp.Integer(0)
