@@ -44,14 +44,24 @@ class _SetData:
                 sl[np.abs(sl) * scale < STRAIGHT_TOL] = 0.0
         self.e0 = np.ascontiguousarray(e0)
         self.fe = np.empty((self.n, el.ndof))
-        self.Ke = np.empty((self.n, el.ndof, el.ndof))
         self.We = np.empty(self.n)
         p = el.ptr
         self._args = (self.n, p(self.qe), p(self.e0), p(self.par))
         self._force = el.kernel("force")
         self._jac = el.kernel("jacobian")
         self._energy = el.kernel("energy")
-        self._pf, self._pK, self._pW = p(self.fe, True), p(self.Ke, True), p(self.We, True)
+        self._pf, self._pW = p(self.fe, True), p(self.We, True)
+        self._Ke = None  # n_el × ndof² numbers: allocated by the first Python-side tangent only (the
+        # native and PETSc engines have their own, bounded, buffers)
+
+    @property
+    def Ke(self) -> np.ndarray:
+        """The element tangents of the last ``force_jacobian`` (n_el, ndof, ndof)."""
+        if self._Ke is None:
+            nd = self.el.ndof
+            self._Ke = np.empty((self.n, nd, nd))
+            self._pK = self.el.ptr(self._Ke, True)
+        return self._Ke
 
     def gather(self, q: np.ndarray) -> None:
         np.take(q, self.dof_map, out=self.qe)
@@ -60,6 +70,7 @@ class _SetData:
         self._force(*self._args, self._pf)
 
     def force_jacobian(self) -> None:
+        self.Ke  # noqa: B018 - the buffer, on first use
         self._jac(*self._args, self._pf, self._pK)
 
     def energy(self) -> float:
@@ -147,24 +158,16 @@ class System:
             raise ModelError(f"free coordinates not used by any element: {', '.join(unused[:6])}"
                              f"{' …' if len(unused) > 6 else ''}; fix them or remove those node vectors")
 
-        # 4. constant blocks: mass, gravity, external loads
-        self.pattern = Pattern(self.free.size, [self.reduced[s.dof_map] for s in self.sets], self.reduced_label, m)
-        rows, cols, vals = [], [], []
+        # 4. constant loads: gravity, external forces. The sparsity pattern of the reduced matrices
+        # and the mass matrix (each ~n_el·ndof² numbers) are built on first use: a distributed
+        # engine (runtime/petsc_engine.py) never needs the serial ones
         self.F_ext = np.zeros(self.n)
         self.Q_gravity = np.zeros(self.n)
-        self._Me = []
         for s in self.sets:
-            Me = s.el.mass(s.par)
-            self._Me.append(Me)
-            rows.append(np.repeat(s.dof_map, s.el.ndof, axis=1).ravel())
-            cols.append(np.tile(s.dof_map, (1, s.el.ndof)).ravel())
-            vals.append(Me.ravel())
             if model.gravity is not None:
                 rho = s.par[:, s.el.params.index(s.el.manifest["density"])]
                 Q = s.el.distributed_load(s.par, rho[:, None] * model.gravity[None, :])
                 self.Q_gravity += np.bincount(s.flat, Q.ravel(), minlength=self.n)
-        self._M_coo = (rows, cols, vals)
-        self.M_data = self.pattern.assemble(self._Me)
         self.F_ext += self.Q_gravity
         for node, vec, f in model.nodal_forces:
             for c in range(m):
@@ -177,10 +180,45 @@ class System:
             self.F_ext += np.bincount(self.sets[si].flat, Q.ravel(), minlength=self.n)
 
     @functools.cached_property
+    def pattern(self) -> Pattern:
+        """Where the element blocks land in the reduced matrices' storage (built on first use)."""
+        return Pattern(self.free.size, [self.reduced[s.dof_map] for s in self.sets], self.reduced_label,
+                       self.model.m)
+
+    @property
+    def _Me(self) -> list[np.ndarray]:
+        """The constant element mass matrices, per set (n_el, ndof, ndof); computed on each use (a
+        cheap kernel, n_el·ndof² numbers not worth keeping)."""
+        return [s.el.mass(s.par) for s in self.sets]
+
+    @functools.cached_property
+    def M_data(self) -> np.ndarray:
+        """The constant mass matrix on the free coordinates, in the pattern's storage."""
+        p = self.pattern
+        data = np.zeros(p.size + 1)
+        for s, idx in zip(self.sets, p.index):
+            nd2 = s.el.ndof ** 2
+            # element chunks of at least the storage's size: bounded temporaries, and the bincount's
+            # output (size + 1 numbers) amortised over as many entries
+            step = max(1, min(s.n, max(p.size + 1, 1 << 20) // nd2))
+            for e0 in range(0, s.n, step):
+                Me = s.el.mass(s.par[e0:e0 + step])
+                data += np.bincount(idx[e0 * nd2:(e0 + step) * nd2], weights=Me.reshape(-1), minlength=p.size + 1)
+        return data
+
+    @functools.cached_property
     def M(self) -> sps.csr_matrix:
         """The constant mass matrix over all coordinates (scipy sparse; built on first use)."""
-        rows, cols, vals = self._M_coo
-        del self._M_coo
+        return self._global_matrix(self._Me)
+
+    def _global_matrix(self, blocks: list[np.ndarray]) -> sps.csr_matrix:
+        """Σ_e of the element blocks over all coordinates, in compressed rows."""
+        rows, cols, vals = [], [], []
+        for s, B in zip(self.sets, blocks):
+            nd = s.el.ndof
+            rows.append(np.repeat(s.dof_map, nd, axis=1).ravel())
+            cols.append(np.tile(s.dof_map, (1, nd)).ravel())
+            vals.append(B.ravel())
         return sps.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                               shape=(self.n, self.n)).tocsr()
 
@@ -238,15 +276,10 @@ class System:
     def stiffness_matrix(self, q: np.ndarray | None = None) -> sps.csr_matrix:
         """K(q) = ∂f/∂q over all coordinates (scipy sparse)."""
         q = self.q0 if q is None else q
-        rows, cols, vals = [], [], []
         for s in self.sets:
             s.gather(q)
             s.force_jacobian()
-            rows.append(np.repeat(s.dof_map, s.el.ndof, axis=1).ravel())
-            cols.append(np.tile(s.dof_map, (1, s.el.ndof)).ravel())
-            vals.append(s.Ke.ravel().copy())
-        return sps.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                              shape=(self.n, self.n)).tocsr()
+        return self._global_matrix([s.Ke for s in self.sets])
 
     def residual(self, q: np.ndarray, load_factor: float = 1.0) -> np.ndarray:
         """R = f(q) − λ F_ext on the free coordinates."""

@@ -136,7 +136,6 @@ class _VectorBlocks:
         big = np.iinfo(np.int64).max
         rows_of = np.sort(np.where(self.red_vec >= 0, self.red_vec, big), axis=1)
         take = np.arange(m)[None, :] < nf_bi[:, None]
-        seg_rows = rows_of[bi][take]  # all segments concatenated
         # columns: the free coordinates in order, each with its vector's segment
         red = self.red_vec
         cvec, ccomp = np.nonzero(red >= 0)
@@ -146,16 +145,21 @@ class _VectorBlocks:
         indptr = np.zeros(self.n + 1, dtype=np.int64)
         np.cumsum(col_len, out=indptr[1:])
         total = int(indptr[-1])
-        idx = np.arange(total, dtype=np.int64) - np.repeat(indptr[:-1] - seg_start[cvec], col_len)
-        indices = seg_rows[idx].astype(np.int32)
+        # the nnz-long temporaries in 32 bits when they fit (they are the pattern's largest)
         itype = np.int32 if total + 1 < 2**31 else np.int64
+        seg_rows = rows_of.astype(itype)[bi][take]  # all segments concatenated
+        idx = np.arange(total, dtype=itype)
+        idx -= np.repeat((indptr[:-1] - seg_start[cvec]).astype(itype), col_len)
+        indices = seg_rows[idx].astype(np.int32, copy=False)
+        del seg_rows, idx
         positions = []
         last = max(self.keys.size - 1, 0)
+        chunk = 512  # elements per pass: the temporaries below are ~5 × chunk · ndof² numbers
         for V in self.vec_maps:
             ne, nvl = V.shape
             pos = np.empty((ne, nvl, m, nvl, m), dtype=itype)
-            for e0 in range(0, ne, 4096):  # bounded temporaries
-                Vb = V[e0:e0 + 4096]
+            for e0 in range(0, ne, chunk):  # bounded temporaries
+                Vb = V[e0:e0 + chunk]
                 vi = np.repeat(Vb, nvl, axis=1)  # block (a, b) at a·nvl + b
                 vj = np.tile(Vb, (1, nvl))
                 t = np.minimum(np.searchsorted(self.keys, vj * nv + vi), last).reshape(-1, nvl, nvl)
@@ -163,7 +167,7 @@ class _VectorBlocks:
                 colbase = np.where(rv >= 0, indptr[np.maximum(rv, 0)], -1)[:, None, None, :, :]
                 rk = np.where(rv >= 0, self.rank[Vb], -1)[:, :, :, None, None]
                 p = blk_off[t][:, :, None, :, None] + colbase + rk
-                pos[e0:e0 + 4096] = np.where((rk < 0) | (colbase < 0), total, p)
+                pos[e0:e0 + chunk] = np.where((rk < 0) | (colbase < 0), total, p)
             positions.append(pos.reshape(-1))
         return indptr.astype(np.int32 if total < 2**31 else np.int64), indices, positions
 

@@ -193,13 +193,17 @@ class _Context:
         flay += [("Mdia", max(nf, 1) * (kl + ku + 1)), ("Ml", max(nf, 1) * ldl), ("xpad", max(nf, 1) + kl + ku),
                  ("lb", max(nf, 1) * ldl + 1 + 8)]  # lb: + the dummy slot, + room to align it to 64 bytes
         ilay = [("bandg", max(nf, 1)), ("ipiv", max(nf, 1)), ("mdr", kl + ku + 1), ("kpos", max(nsets, 1))]
+        own_pos: list[bool] = []
         for k, st in enumerate(system.sets):
             nd, ne = st.el.ndof, max(st.n, 1)
             tb = nthr * BLOCK
             flay += [(f"qe{k}", tb * nd), (f"fe{k}", tb * nd), (f"Ke{k}", tb * nd * nd), (f"We{k}", tb),
                      (f"e0b{k}", tb * max(st.e0.shape[1], 1)), (f"parb{k}", tb * max(st.par.shape[1], 1)),
                      (f"Wblk{k}", ne // BLOCK + 1)]
-            ilay += [(f"dof{k}", ne * nd), (f"pos{k}", ne * nd * nd), (f"lpos{k}", ne * nd * nd if p.banded else 1),
+            # the pattern's int32 positions are read in place (the largest index array: no copy)
+            own_pos.append(not (p.index[k].dtype == np.int32 and p.index[k].flags.c_contiguous))
+            ilay += [(f"dof{k}", ne * nd), (f"pos{k}", ne * nd * nd if own_pos[k] else 1),
+                     (f"lpos{k}", ne * nd * nd if p.banded else 1),
                      (f"order{k}", ne), (f"emin{k}", ne), (f"emax{k}", ne), (f"cstart{k}", 65)]
         foff, fsize = self._offsets(flay)
         ioff, isize = self._offsets(ilay)
@@ -222,8 +226,12 @@ class _Context:
             sc.nel, sc.ndof = st.n, el.ndof
             sc.nmeas, sc.npar = st.e0.shape[1], st.par.shape[1]
             iv(f"dof{k}")[:st.dof_map.size] = st.dof_map.ravel()
-            iv(f"pos{k}")[:p.index[k].size] = p.index[k]  # lpos: filled by anc_prepare from pos
-            sc.dof, sc.pos, sc.lpos = ip(f"dof{k}"), ip(f"pos{k}"), ip(f"lpos{k}")
+            if own_pos[k]:
+                iv(f"pos{k}")[:p.index[k].size] = p.index[k]  # lpos: filled by anc_prepare from pos
+                sc.pos = ip(f"pos{k}")
+            else:
+                sc.pos = ptr(p.index[k], "int32_t")
+            sc.dof, sc.lpos = ip(f"dof{k}"), ip(f"lpos{k}")
             sc.e0 = ptr(self._f64(st.e0))
             sc.par = ptr(self._f64(st.par))
             sc.qe, sc.fe, sc.Ke, sc.We = fp(f"qe{k}"), fp(f"fe{k}"), fp(f"Ke{k}"), fp(f"We{k}")
