@@ -69,10 +69,7 @@ class _Stepper:
         s = self.system = system
         lo, hi = ctx.lo, ctx.hi
         n = s.free.size
-        Mf = s.reduce(s.M)[lo:hi].tocsr()
-        self.M = PETSc.Mat().createAIJ(((hi - lo, n), (hi - lo, n)), csr=(
-            Mf.indptr.astype(PETSc.IntType), Mf.indices.astype(PETSc.IntType), Mf.data), comm=ctx.comm)
-        self.M.assemble()
+        self.M = ctx.mass_matrix()  # in parallel, on the tangent's pattern
         own = s.free[lo:hi]
         self.F = ctx.x.duplicate()
         self.F.setArray(s.F_ext[own])

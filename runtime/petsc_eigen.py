@@ -82,16 +82,16 @@ def natural_frequencies_petsc(system, n_modes: int, q: np.ndarray, *, sigma: flo
         raise ModelError(f"SLEPc converged {nconv} of the {n_modes} requested modes; ask for fewer modes, or "
                          "raise -eps_max_it")
     vr = K.createVecRight()
+    Mv = vr.duplicate()
     pairs = []
     for i in range(nconv):
         w2 = eps.getEigenpair(i, vr).real
-        phi = ctx.full(vr)
-        pairs.append((w2, phi))
+        M.mult(vr, Mv)
+        pairs.append((w2, ctx.full(vr) / np.sqrt(vr.dot(Mv))))  # M-orthonormal, in parallel
     pairs.sort(key=lambda p: p[0])  # ascending ω² (SLEPc orders by distance to the target)
     pairs = pairs[:n_modes]
     w2 = np.array([p[0] for p in pairs])
-    Mf = system.reduce(system.M)
-    V = np.column_stack([p[1] / np.sqrt(float(p[1] @ (Mf @ p[1]))) for p in pairs])
+    V = np.column_stack([p[1] for p in pairs])
     scale = max(1.0, float(np.max(np.abs(w2))))
     if np.any(w2 < -1e-8 * scale):
         raise SingularModelError(f"negative eigenvalue ω² = {w2.min():.4g}: the state is unstable (buckled) "
@@ -116,11 +116,14 @@ def _refine(st, system, w2: np.ndarray, V: np.ndarray) -> np.ndarray:
     if f.norm(st.PETSc.NormType.INFINITY) != 0.0:
         return w2
     out = w2.copy()
-    Mf = system.reduce(system.M)
+    lo, hi = st.ctx.lo, st.ctx.hi
+    Phi, MPhi = X.duplicate(), X.duplicate()
     for k in range(V.shape[1]):
         phi = V[:, k]
         eps = 1e-7 / max(float(np.max(np.abs(phi))), 1e-300)
-        denom = eps * eps * float(phi @ (Mf @ phi))
+        Phi.setArray(phi[lo:hi])
+        st.M.mult(Phi, MPhi)
+        denom = eps * eps * Phi.dot(MPhi)
         if denom > 0 and w2[k] > 0:
             X.setArray((system.q0[system.free] + eps * phi)[st.ctx.lo:st.ctx.hi])
             st.q[:] = system.q0

@@ -1,19 +1,27 @@
 """An engine on PETSc (petsc4py, MPI): the static Newton solve of a model distributed over ranks.
 
 Run a script under ``mpiexec -n N python script.py`` and call ``solve_static(system,
-engine="petsc")``: every rank builds the same Model and System (the driver — load stepping,
-convergence test, errors — is the serial one, runtime/static.py), and each Newton step is PETSc's:
+engine="petsc")``: every rank builds the same Model and System — the numbering, constraint
+elimination and loads, about 0.4 kB per coordinate; the serial engines' sparsity pattern and mass
+matrix are built only on first use, which this engine never makes — and the driver (load
+stepping, convergence test, errors) is the serial one, runtime/static.py. Each Newton step is
+PETSc's:
 
 - rank r owns a contiguous block of the free coordinates (PETSc's default row layout) and a
   contiguous block of every element set; it evaluates its elements with the same generated
-  kernels and kernel cache as the serial runtime;
-- the tangent is a parallel AIJ matrix, preallocated once from the model's pattern; each rank
-  sums its elements' matrices into CSR rows and adds them (off-rank rows travel with PETSc's
-  assembly); the residual is a parallel vector; each rank's ghost coordinates come through a
-  VecScatter;
+  kernels and kernel cache as the serial runtime, ``CHUNK`` elements per call;
+- the tangent is a parallel AIJ matrix. Each rank sums its elements' matrices into compressed
+  rows over the coordinates they touch (owned and ghost), through positions computed once from
+  the node adjacency of its own elements only, and adds those rows to the matrix (off-rank rows
+  travel with PETSc's assembly); the preallocation is the ranks' row counts summed. No rank holds
+  anything the size of the whole model's matrix. The residual is a parallel vector; each rank's
+  ghost coordinates come through a VecScatter;
 - the linear solve is a KSP (default: a direct Cholesky by MUMPS, ``-ksp_type preonly -pc_type
   cholesky -pc_factor_mat_solver_type mumps``; any PETSc options database entry overrides it,
-  e.g. ``-ksp_type cg -pc_type gamg``);
+  e.g. ``-ksp_type cg -pc_type gamg``). The tangent carries the rigid-body motions of the
+  reference as its near-null space (translations, and rotations applied to every nodal vector),
+  which GAMG uses to build its coarse spaces (benchmarks/petsc_solvers.py: several times fewer
+  iterations on a thin plate);
 - constraints are eliminated exactly as in the serial runtime (the unknowns are the free
   coordinates), and the converged state returns on every rank as the usual StaticResult.
 
@@ -59,6 +67,83 @@ def available() -> bool:
         return False
 
 
+CHUNK = 512  # elements per kernel call of the parallel assembly: bounded buffers (~chunk·ndof² numbers)
+SERIAL_MESSAGE_LIMIT = 200_000  # free coordinates up to which a singular tangent is re-factorised serially
+# (on every rank) to name the free coordinates, as the serial runtime's message does
+
+
+class _LocalPattern:
+    """This rank's elements summed into compressed rows over the coordinates they touch (owned and
+    ghost: ``need``, sorted global free numbers), with every element entry's storage position
+    precomputed per chunk of ``CHUNK`` elements relative to the chunk's range of positions: the
+    assembly is one kernel call and one short ``np.bincount`` per chunk, and nothing of the size
+    of the whole model is built on any rank."""
+
+    def __init__(self, lred_maps: list[np.ndarray], nl: int, m: int | None):
+        from .linsolve import _VectorBlocks, _sorted_unique
+        self.chunk = CHUNK
+        blocks = _VectorBlocks.of(nl, lred_maps, m) if nl and m else None
+        if blocks is not None:
+            # the pattern on the graph of nodal vectors (m² fewer pairs than entries); its storage is
+            # compressed columns, the same as compressed rows for this symmetric pattern
+            indptr, indices, positions = blocks.compressed_columns()
+        else:  # coordinates not in vectors of m consecutive numbers: entry by entry
+            keys = _sorted_unique(np.concatenate([self._keys(rm, nl) for rm in lred_maps]))
+            cols = keys // max(nl, 1)
+            indices = (keys - cols * nl).astype(np.int32)
+            indptr = np.zeros(nl + 1, dtype=np.int64)
+            np.cumsum(np.bincount(cols, minlength=nl), out=indptr[1:])
+            positions = []
+            for rm in lred_maps:
+                nd = rm.shape[1]
+                r, c = np.repeat(rm, nd, axis=1).ravel(), np.tile(rm, (1, nd)).ravel()
+                pos = np.full(r.size, keys.size, dtype=np.int64)
+                ok = (r >= 0) & (c >= 0)
+                pos[ok] = np.searchsorted(keys, c[ok] * nl + r[ok])
+                positions.append(pos)
+            del keys, cols
+        self.nl, self.indptr, self.indices = nl, indptr, indices
+        self.nnz = int(indptr[-1])
+        # compressed columns → rows: entry (a, b) of an element block lies at the CSC position of (b, a)
+        self.chunks: list[list[tuple]] = []  # per set: (first element, p0, p1, rel, c0, c1, lrel)
+        for rm, pos in zip(lred_maps, positions):
+            ne, nd = rm.shape
+            pos = pos.reshape(ne, nd, nd)
+            out = []
+            for e0 in range(0, ne, self.chunk):
+                pc = np.ascontiguousarray(pos[e0:e0 + self.chunk].transpose(0, 2, 1)).reshape(-1)
+                real = pc[pc < self.nnz]
+                p0, p1 = (int(real.min()), int(real.max()) + 1) if real.size else (0, 0)
+                rel = np.where(pc < self.nnz, pc - p0, p1 - p0).astype(np.int32)
+                lc = rm[e0:e0 + self.chunk].reshape(-1)
+                lreal = lc[lc >= 0]
+                c0, c1 = (int(lreal.min()), int(lreal.max()) + 1) if lreal.size else (0, 0)
+                lrel = np.where(lc >= 0, lc - c0, c1 - c0).astype(np.int32)
+                out.append((e0, p0, p1, rel, c0, c1, lrel))
+            self.chunks.append(out)
+
+    @staticmethod
+    def _keys(rm: np.ndarray, nl: int) -> np.ndarray:
+        nd = rm.shape[1]
+        r, c = np.repeat(rm, nd, axis=1).ravel(), np.tile(rm, (1, nd)).ravel()
+        ok = (r >= 0) & (c >= 0)
+        return c[ok] * nl + r[ok]
+
+    def assemble(self, block) -> np.ndarray:
+        """The local rows' storage from ``block(k, e0, e1)``: set k's blocks of its elements e0:e1."""
+        data = np.zeros(self.nnz)
+        for k, chunks in enumerate(self.chunks):
+            for e0, p0, p1, rel, *_ in chunks:
+                self.add(data, p0, p1, rel, block(k, e0, e0 + self.chunk))
+        return data
+
+    @staticmethod
+    def add(out: np.ndarray, lo: int, hi: int, rel: np.ndarray, values: np.ndarray) -> None:
+        """out[lo:hi] += the values summed by their chunk-relative positions (hi − lo: dropped)."""
+        if hi > lo:
+            out[lo:hi] += np.bincount(rel, weights=values.reshape(-1), minlength=hi - lo + 1)[:hi - lo]
+
+
 class _Distributed:
     """A system's PETSc objects and this rank's share of the elements, created once."""
 
@@ -70,8 +155,10 @@ class _Distributed:
         n = system.free.size
         self.x = PETSc.Vec().createMPI((PETSc.DECIDE, n), comm=self.comm)
         self.lo, self.hi = self.x.getOwnershipRange()
+        self.ranges = np.asarray(self.x.getOwnershipRanges(), dtype=np.int64)
         self.r = self.x.duplicate()
-        # this rank's elements: a contiguous share of every set
+        # this rank's elements: a contiguous share of every set, and the free coordinates they touch
+        from .linsolve import _sorted_unique
         self.parts, need = [], []
         for st in system.sets:
             a, b = st.n * self.rank // self.size, st.n * (self.rank + 1) // self.size
@@ -79,33 +166,22 @@ class _Distributed:
             red = system.reduced[dm]
             self.parts.append((st, a, b, dm, red))
             need.append(red[red >= 0])
-        need = np.unique(np.concatenate(need)) if need else np.zeros(0, np.int64)
+        need = _sorted_unique(np.concatenate(need)) if need else np.zeros(0, np.int64)
         self.need = need.astype(PETSc.IntType)
         self.xloc = PETSc.Vec().createSeq(len(self.need), comm=PETSc.COMM_SELF)
         is_need = PETSc.IS().createGeneral(self.need, comm=PETSc.COMM_SELF)
         self.scatter = PETSc.Scatter().create(self.x, is_need, self.xloc, None)
-        # the tangent: this rank's element entries (fixed coordinates dropped), summed per iteration
-        # into CSR rows and added to the parallel AIJ matrix, preallocated from the whole pattern
-        import scipy.sparse as sps
-        rows, cols = [], []
-        for st, a, b, dm, red in self.parts:
-            nd = st.el.ndof
-            rows.append(np.repeat(red, nd, axis=1).ravel())
-            cols.append(np.tile(red, (1, nd)).ravel())
-        r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
-        c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
-        self.keep = (r >= 0) & (c >= 0)
-        self.coo = (r[self.keep], c[self.keep])
-        G = self._pattern(system)
-        own = G[self.lo:self.hi]
-        diag = (own.indices >= self.lo) & (own.indices < self.hi)
-        counts = np.diff(own.indptr)
-        d_nnz = np.add.reduceat(diag.astype(np.int64), own.indptr[:-1]) if own.nnz else np.zeros(self.hi - self.lo)
-        d_nnz = np.where(counts > 0, d_nnz, 0)
-        self.nnz = (d_nnz.astype(PETSc.IntType), (counts - d_nnz).astype(PETSc.IntType))
+        # local numbering: position in need (−1: fixed); the local pattern and its global columns
+        lred = [np.where(red >= 0, np.searchsorted(need, np.maximum(red, 0)), -1) for *_, red in self.parts]
+        self.local = loc = _LocalPattern(lred, int(need.size), system.model.m)
+        del lred
+        self.rowptr = loc.indptr.astype(PETSc.IntType)
+        self.cols = self.need[loc.indices]  # global column of every local entry
+        self.nnz = self._preallocation()
+        loc.indptr = loc.indices = None  # rowptr and cols replace them
         self.A = self.new_matrix()
-        self.A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
-        self._sps = sps
+        self.near_null = self._rigid_modes()
+        self.A.setNearNullSpace(self.near_null)
         self.ksp = PETSc.KSP().create(comm=self.comm)
         opts = PETSc.Options()
         for k, v in DEFAULT_OPTIONS.items():
@@ -113,6 +189,75 @@ class _Distributed:
                 opts.setValue(k, v)
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
+
+    def _preallocation(self) -> tuple[np.ndarray, np.ndarray]:
+        """(d_nnz, o_nnz) of the owned rows: every rank's local row lengths (split by the row
+        owner's column block) summed over ranks: exact where one rank's elements cover a row, an
+        upper bound on rows shared by several ranks (PETSc frees the unused room at assembly)."""
+        PETSc, loc = self.PETSc, self.local
+        counts = np.diff(loc.indptr)
+        owner = np.searchsorted(self.ranges, self.need, side="right") - 1
+        lo_e = np.repeat(self.ranges[owner].astype(np.int32), counts)
+        hi_e = np.repeat(self.ranges[owner + 1].astype(np.int32), counts)
+        diag = (self.cols >= lo_e) & (self.cols < hi_e)
+        del lo_e, hi_e
+        d = np.add.reduceat(diag, loc.indptr[:-1].astype(np.int64)) if loc.nnz else np.zeros(loc.nl, np.int64)
+        d = np.where(counts > 0, d, 0)
+        out = []
+        for v in (d, counts - d):
+            V = self.x.duplicate()
+            V.set(0.0)
+            V.setValues(self.need, v.astype(float), addv=PETSc.InsertMode.ADD_VALUES)
+            V.assemblyBegin()
+            V.assemblyEnd()
+            out.append(np.rint(V.getArray(readonly=True)).astype(np.int64))
+            V.destroy()
+        m, n = self.hi - self.lo, self.system.free.size
+        return (np.minimum(out[0], m).astype(PETSc.IntType), np.minimum(out[1], n - m).astype(PETSc.IntType))
+
+    def _rigid_modes(self):
+        """The near-null space for an algebraic multigrid (GAMG): the plate's (or beam's) rigid-body
+        motions on the owned free coordinates, orthonormalised: m translations of the positions,
+        and the infinitesimal rotations e_k × v applied to every nodal vector v (position and
+        slopes) of the reference, which leave every strain of the stress-free state unchanged."""
+        PETSc, s = self.PETSc, self.system
+        m = s.model.m
+        own = s.free[self.lo:self.hi]
+        where = np.full(s.n, -1, dtype=np.int64)
+        where[own] = np.arange(own.size)
+        axes = (2,) if m == 2 else (0, 1, 2)  # in-plane rotation only for m = 2
+        B = np.zeros((own.size, m + len(axes)))
+        for vec, table in s._vector_table.items():
+            ok = (table >= 0).all(axis=1)
+            t = table[ok]
+            val = s.q0[t]  # (nodes, m): the reference vector
+            for c in range(m):
+                w = where[t[:, c]]
+                sel = w >= 0
+                if vec == "r":
+                    B[w[sel], c] = 1.0
+                for j, k in enumerate(axes):
+                    # (e_k × v)_c
+                    if m == 3:
+                        e = np.zeros(3)
+                        e[k] = 1.0
+                        rot = np.cross(e, val)[:, c]
+                    else:
+                        rot = (-val[:, 1], val[:, 0])[c]
+                    B[w[sel], m + j] = rot[sel]
+        vecs = []
+        for k in range(B.shape[1]):
+            v = self.x.duplicate()
+            v.setArray(B[:, k])
+            for w in vecs:  # Gram–Schmidt, twice for round-off (MatNullSpaceCreate needs orthonormal)
+                v.axpy(-v.dot(w), w)
+            for w in vecs:
+                v.axpy(-v.dot(w), w)
+            nv = v.norm()
+            if nv > 1e-10 * max(1.0, np.sqrt(own.size)):
+                v.scale(1.0 / nv)
+                vecs.append(v)
+        return PETSc.NullSpace().create(vectors=vecs, comm=self.comm)
 
     def new_matrix(self):
         """A parallel AIJ matrix preallocated with the pattern of the reduced tangent."""
@@ -133,39 +278,51 @@ class _Distributed:
         q[self.system.free[self.need]] = self.xloc.getArray(readonly=True)
         return q
 
+    def _add_matrix(self, A, data: np.ndarray) -> None:
+        """A ← the local rows' sums, added over ranks (off-rank rows travel with PETSc's assembly)."""
+        PETSc = self.PETSc
+        A.zeroEntries()
+        A.setValuesIJV(self.rowptr, self.cols, data[:self.local.nnz], addv=PETSc.InsertMode.ADD_VALUES,
+                       rowmap=self.need)
+        A.assemble()
+
     def element_forces(self, q: np.ndarray, f, A, scale: float = 1.0) -> None:
         """f ← the internal force of this rank's elements at q, summed over ranks (when f is a
         Vec) and A ← scale · K(q) (when A is a Mat), on the free coordinates."""
-        PETSc = self.PETSc
+        PETSc, loc = self.PETSc, self.local
+        floc = np.zeros(loc.nl) if f is not None else None
+        data = np.zeros(loc.nnz) if A is not None else None
+        for (st, a, b, dm, red), chunks in zip(self.parts, loc.chunks):
+            for e0, p0, p1, rel, c0, c1, lrel in chunks:
+                e1 = min(e0 + loc.chunk, b - a)
+                qe = np.ascontiguousarray(q[dm[e0:e1]])
+                e0_, par = st.e0[a + e0:a + e1], st.par[a + e0:a + e1]
+                if A is not None:
+                    fe, Ke = st.el.force_jacobian(qe, e0_, par)
+                    loc.add(data, p0, p1, rel, Ke)
+                else:
+                    fe = st.el.force(qe, e0_, par)
+                if floc is not None:
+                    loc.add(floc, c0, c1, lrel, fe)
         if f is not None:
             f.set(0.0)
-        vals = []
-        for st, a, b, dm, red in self.parts:
-            qe = np.ascontiguousarray(q[dm])
-            e0, par = st.e0[a:b], st.par[a:b]
-            if A is not None:
-                fe, Ke = st.el.force_jacobian(qe, e0, par)
-                vals.append(Ke.reshape(-1))
-            else:
-                fe = st.el.force(qe, e0, par)
-            if f is not None:
-                keep = red >= 0
-                f.setValues(red[keep].astype(PETSc.IntType), fe[keep], addv=PETSc.InsertMode.ADD_VALUES)
-        if f is not None:
+            f.setValues(self.need, floc, addv=PETSc.InsertMode.ADD_VALUES)
             f.assemblyBegin()
             f.assemblyEnd()
         if A is not None:
-            n = self.system.free.size
-            v = np.concatenate(vals)[self.keep] if vals else np.zeros(0)
             if scale != 1.0:
-                v *= scale
-            K = self._sps.coo_matrix((v, self.coo), shape=(n, n)).tocsr()
-            rws = np.flatnonzero(np.diff(K.indptr))
-            K = K[rws]
-            A.zeroEntries()
-            A.setValuesIJV(K.indptr.astype(PETSc.IntType), K.indices.astype(PETSc.IntType), K.data,
-                           addv=PETSc.InsertMode.ADD_VALUES, rowmap=rws.astype(PETSc.IntType))
-            A.assemble()
+                data *= scale
+            self._add_matrix(A, data)
+
+    def mass_matrix(self):
+        """The constant mass matrix on the free coordinates, assembled in parallel like K."""
+        def block(k, e0, e1):
+            st, a, b = self.parts[k][:3]
+            return st.el.mass(st.par[a + e0:a + min(e1, b - a)])
+        data = self.local.assemble(block)
+        M = self.new_matrix()
+        self._add_matrix(M, data)
+        return M
 
     def evaluate(self, q: np.ndarray, lam: float, tangent: bool) -> float:
         """r ← f(q) − λ F_ext on the free coordinates (and A ← K(q)); returns ‖r‖."""
@@ -178,18 +335,6 @@ class _Distributed:
         self.r.assemblyBegin()
         self.r.assemblyEnd()
         return self.r.norm()
-
-    @staticmethod
-    def _pattern(system):
-        """The reduced matrix's pattern (CSR, every rank the whole of it) from all elements."""
-        import scipy.sparse as sps
-        from .linsolve import Pattern
-        n = system.free.size
-        rc = [Pattern._entries(system.reduced[st.dof_map]) for st in system.sets]
-        r, c = np.concatenate([a for a, _ in rc]), np.concatenate([b for _, b in rc])
-        G = sps.coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(n, n)).tocsr()
-        G.sum_duplicates()
-        return G
 
     def null_pivots(self) -> int:
         """Null pivots MUMPS found in the last factorisation (0 for another solver)."""
@@ -287,11 +432,13 @@ def newton_petsc(system, q: np.ndarray, lam: float, *, atol: float, rtol: float,
 
 
 def _singular(system, q: np.ndarray) -> SingularModelError:
-    """The serial runtime's message (it names the free coordinates), computed on every rank."""
-    _, K = system.force_and_tangent_data(q)
-    try:
-        system.pattern.factor(K)
-    except SingularModelError as exc:
-        return exc
+    """The serial runtime's message (it names the free coordinates), computed on every rank when
+    the model is small enough for a serial factorisation on each."""
+    if system.free.size <= SERIAL_MESSAGE_LIMIT:
+        _, K = system.force_and_tangent_data(q)
+        try:
+            system.pattern.factor(K)
+        except SingularModelError as exc:
+            return exc
     return SingularModelError("PETSc's factorisation of the tangent failed (singular or indefinite): the model "
                               "may be under-constrained; fix more coordinates or check the mesh")

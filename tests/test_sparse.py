@@ -357,3 +357,39 @@ def test_threaded_element_passes_are_deterministic_and_equal_the_python_assembly
     same, dK, df, dU = p.stdout.split()
     assert same == "True"
     assert float(dK) < 1e-13 and float(df) < 1e-12 and float(dU) < 1e-12
+
+
+@pytest.mark.parametrize("k", range(4))
+@pytest.mark.parametrize("vector_blocks", [True, False])
+def test_petsc_local_patterns_of_two_ranks_sum_to_the_coo_matrix(k, vector_blocks, monkeypatch):
+    """The PETSc engine's per-rank pattern (runtime/petsc_engine.py: each rank only its elements,
+    numbered over the coordinates they touch): random, unsymmetric element blocks of two element
+    halves, assembled in chunks of 7 elements and mapped to global rows and columns, sum to
+    scipy's COO matrix of all blocks on the free coordinates; by the nodal-vector graph and entry
+    by entry. Needs no PETSc (the pattern is numpy)."""
+    from ancfgen.runtime import petsc_engine
+    monkeypatch.setattr(petsc_engine, "CHUNK", 7)
+    s = _models_with_every_kind_of_constraint()[k].build()
+    nf = s.free.size
+    rng = np.random.default_rng(10 + k)
+    blocks = [rng.standard_normal((st.n, st.el.ndof, st.el.ndof)) for st in s.sets]
+    total = sps.csr_matrix((nf, nf))
+    for rank in range(2):
+        parts = [(st.n * rank // 2, st.n * (rank + 1) // 2) for st in s.sets]
+        reds = [s.reduced[st.dof_map[a:b]] for st, (a, b) in zip(s.sets, parts)]
+        need = np.unique(np.concatenate([r[r >= 0] for r in reds]))
+        lred = [np.where(r >= 0, np.searchsorted(need, np.maximum(r, 0)), -1) for r in reds]
+        loc = petsc_engine._LocalPattern(lred, need.size, 3 if vector_blocks else None)
+        assert sum(len(c) for c in loc.chunks) == sum(-(-(b - a) // 7) for a, b in parts)
+        data = loc.assemble(lambda j, e0, e1: blocks[j][parts[j][0] + e0:min(parts[j][0] + e1, parts[j][1])])
+        rows = np.repeat(need, np.diff(loc.indptr))
+        total = total + sps.csr_matrix((data, (rows, need[loc.indices])), shape=(nf, nf))
+    rows, cols, vals = [], [], []
+    for st, B in zip(s.sets, blocks):
+        red = s.reduced[st.dof_map]
+        nd = st.el.ndof
+        r, c = np.repeat(red, nd, axis=1).ravel(), np.tile(red, (1, nd)).ravel()
+        keep = (r >= 0) & (c >= 0)
+        rows.append(r[keep]); cols.append(c[keep]); vals.append(B.reshape(-1)[keep])
+    ref = sps.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(nf, nf))
+    np.testing.assert_allclose(total.toarray(), ref.toarray(), rtol=0, atol=1e-12)
