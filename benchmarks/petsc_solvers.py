@@ -10,9 +10,11 @@ the first Newton step's: K(q0) Δq = F on the free coordinates, assembled by the
 (runtime/petsc_engine.py). Solvers:
 
 - MUMPS: the engine's default, a Cholesky factorisation (``preonly`` + ``cholesky``);
-- CG + GAMG, PETSc's smoothed aggregation, once plain and once with the plate's rigid-body motions
-  as the near-null space (translations and infinitesimal rotations, applied to every nodal vector
-  r, r_x, r_y, r_xy of the reference: what an AMG for elasticity needs to build its coarse spaces);
+- CG + GAMG, PETSc's smoothed aggregation, once plain and once with the near-null space the engine
+  sets on its tangent (runtime/petsc_engine.py, ``_Distributed._rigid_modes``): the plate's
+  rigid-body motions, translations and infinitesimal rotations applied to every nodal vector r,
+  r_x, r_y, r_xy of the reference, orthonormalised — what an AMG for elasticity needs to build its
+  coarse spaces. ``solve_static(engine="petsc")`` with ``-ksp_type cg -pc_type gamg`` gets it;
 - CG + hypre BoomerAMG (if PETSc was built with hypre; Debian's is).
 
 Each iterative solve runs to ‖K x − F‖ ≤ rtol ‖F‖ (the unpreconditioned residual), from x = 0.
@@ -45,24 +47,6 @@ def model(n: int, element: str = "bfs_plate"):
     return m.build()
 
 
-def rigid_modes(system, lo: int, hi: int) -> np.ndarray:
-    """(hi − lo, 6): translations and infinitesimal rotations of the reference on the owned free
-    coordinates. A rotation ω about axis k moves every nodal vector v (position or slope) by e_k × v."""
-    modes = np.zeros((system.n, 6))
-    keys = [system._slot_keys[system._root_slot[g]] for g in range(system.n)]
-    where = {key: g for g, key in enumerate(keys)}
-    for g, (node, vec, c) in enumerate(keys):
-        if vec == "r":
-            modes[g, c] = 1.0
-        v = [system.q0[where[(node, vec, j)]] for j in range(3)]
-        # (e_k × v)_c for k = 0, 1, 2
-        for k in range(3):
-            e = np.zeros(3)
-            e[k] = 1.0
-            modes[g, 3 + k] = np.cross(e, v)[c]
-    return modes[system.free[lo:hi]]
-
-
 def study(n: int, rtol: float, maxit: int) -> list[dict]:
     from ancfgen.runtime.petsc_engine import _context
     s = model(n)
@@ -77,24 +61,13 @@ def study(n: int, rtol: float, maxit: int) -> list[dict]:
     x_ref = None
     configs = [("MUMPS Cholesky", dict(ksp="preonly", pc="cholesky", solver="mumps")),
                ("CG + GAMG", dict(ksp="cg", pc="gamg")),
-               ("CG + GAMG, rigid near-null", dict(ksp="cg", pc="gamg", nullspace=True))]
+               ("CG + GAMG, engine near-null", dict(ksp="cg", pc="gamg", nullspace=True))]
     if PETSc.Sys.hasExternalPackage("hypre"):
         configs.append(("CG + hypre BoomerAMG", dict(ksp="cg", pc="hypre")))
     for name, c in configs:
         A = ctx.A.duplicate(copy=True)
-        if c.get("nullspace"):
-            B = rigid_modes(s, ctx.lo, ctx.hi)
-            vecs = []
-            for k in range(B.shape[1]):
-                v = ctx.x.duplicate()
-                v.setArray(B[:, k])
-                vecs.append(v)
-            # orthonormal, as MatNullSpaceCreate requires
-            for i, v in enumerate(vecs):
-                for w in vecs[:i]:
-                    v.axpy(-v.dot(w), w)
-                v.scale(1.0 / v.norm())
-            A.setNearNullSpace(PETSc.NullSpace().create(vectors=vecs, comm=ctx.comm))
+        if c.get("nullspace"):  # the engine's: ctx.A carries it, a duplicate does not
+            A.setNearNullSpace(ctx.near_null)
         ksp = PETSc.KSP().create(comm=ctx.comm)
         ksp.setOptionsPrefix(f"study{len(rows)}_")
         ksp.setOperators(A)

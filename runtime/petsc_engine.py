@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ModelError, SingularModelError
+from .errors import ConvergenceError, ModelError, SingularModelError
 from .results import Iteration
 
 INSTALL_HINT = ("apt-get install petsc-dev, then PETSC_DIR=$(pkg-config --variable=prefix PETSc) "
@@ -187,6 +187,11 @@ class _Distributed:
         for k, v in DEFAULT_OPTIONS.items():
             if not opts.hasName(k):
                 opts.setValue(k, v)
+        if opts.getString("pc_type", "") == "gamg" and not opts.hasName("pc_gamg_reuse_interpolation"):
+            # a Newton tangent changes between iterations: GAMG's kept interpolation (and its smoothers'
+            # eigenvalue estimates) then make the preconditioner indefinite (CG fails with
+            # DIVERGED_INDEFINITE_PC at the second iteration of the nonlinear test plate)
+            opts.setValue("pc_gamg_reuse_interpolation", "0")
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
 
@@ -409,7 +414,10 @@ def newton_petsc(system, q: np.ndarray, lam: float, *, atol: float, rtol: float,
             ctx.factored = True
         ctx.r.scale(-1.0)
         ctx.ksp.solve(ctx.r, dx)
-        if ctx.ksp.getConvergedReason() < 0 or not ctx.solved(dx):
+        reason = ctx.ksp.getConvergedReason()
+        if ctx.ksp.getType() != "preonly" and (reason < 0 or not ctx.solved(dx)):
+            raise _iterative_failure(ctx, reason)
+        if reason < 0 or not ctx.solved(dx):
             raise _singular(system, current())
         ctx.x.axpy(1.0, dx)
         inc = dx.norm() / (atol + rtol * ctx.x.norm())
@@ -429,6 +437,16 @@ def newton_petsc(system, q: np.ndarray, lam: float, *, atol: float, rtol: float,
         inc_prev = inc
     ctx.factored = False
     return current(), False
+
+
+def _iterative_failure(ctx, reason: int) -> ConvergenceError:
+    """An iterative KSP that did not reach its tolerance (the same reason on every rank)."""
+    names = {v: k for k, v in vars(ctx.PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+    ksp = ctx.ksp
+    why = names.get(reason, str(reason)) if reason < 0 else f"a residual above {LINEAR_RESIDUAL_TOL:g} of the right-hand side"
+    return ConvergenceError(f"PETSc's iterative linear solve (KSP {ksp.getType()}, PC {ksp.getPC().getType()}) "
+                            f"failed after {ksp.getIterationNumber()} iterations: {why}. Raise -ksp_max_it, loosen -ksp_rtol, "
+                            "or use the default direct solver (MUMPS: no -ksp_type/-pc_type options)")
 
 
 def _singular(system, q: np.ndarray) -> SingularModelError:

@@ -74,6 +74,14 @@ MODELS = textwrap.dedent('''
         m, kw = plate()
         return m, dict(kw, criterion="both")
 
+    def plate_gamg():   # the iterative option: CG + GAMG with the engine's rigid-body near-null space
+        m, kw = plate()
+        return m, dict(kw, petsc_options={"ksp_type": "cg", "pc_type": "gamg", "ksp_rtol": "1e-13",
+                                          "ksp_norm_type": "unpreconditioned", "ksp_max_it": "5000"})
+
+    def rigid_modes():   # the near-null space of an unsupported plate, and a spatial beam's
+        return free_plate()
+
     def diverging():   # far past what one Newton step of 3 iterations can reach
         m, kw = beam()
         return m, dict(load_steps=1, max_iter=3, adaptive=False)
@@ -109,8 +117,22 @@ SCRIPT = MODELS + textwrap.dedent('''
     rank = MPI.COMM_WORLD.Get_rank()
     m, kw = globals()[name]()
     s = m.build()
+    from ancfgen.runtime.petsc_engine import petsc
+    for k, v in kw.pop("petsc_options", {}).items():
+        petsc().Options().setValue(k, v)
     try:
-        if name.startswith("modes_"):
+        if name == "rigid_modes":
+            from ancfgen.runtime.petsc_engine import _context
+            ctx = _context(s)
+            ctx.element_forces(s.q0, None, ctx.A)   # K at the stress-free reference
+            vecs = ctx.near_null.getVecs()
+            t = ctx.x.duplicate()
+            res = dict(n=len(vecs), Kv=[], gram=[[a.dot(b) for b in vecs] for a in vecs],
+                       norm=ctx.A.norm(ctx.PETSc.NormType.FROBENIUS))
+            for v in vecs:
+                ctx.A.mult(v, t)
+                res["Kv"].append(t.norm())
+        elif name.startswith("modes_"):
             from ancfgen.runtime.eigen import natural_frequencies
             r = natural_frequencies(s, 6, engine="petsc")
             res = dict(f=r.frequencies_hz.tolist(), shapes=r.shapes.tolist())
@@ -124,6 +146,10 @@ SCRIPT = MODELS + textwrap.dedent('''
         else:
             r = solve_static(s, engine="petsc", **kw)
             res = dict(q=r.q.tolist(), iterations=r.iterations)
+            if name.endswith("_gamg"):
+                from ancfgen.runtime.petsc_engine import _context
+                ksp = _context(s).ksp
+                res.update(pc=ksp.getPC().getType(), ksp=ksp.getType(), krylov=ksp.getIterationNumber())
     except Exception as exc:
         res = dict(error=type(exc).__name__, message=str(exc))
     with open(f"{out}.{rank}.json", "w") as fh:
@@ -135,6 +161,7 @@ def _serial(name: str):
     ns: dict = {}
     exec(MODELS, ns)
     m, kw = ns[name]()
+    kw.pop("petsc_options", None)
     return m.build(), kw
 
 
@@ -151,7 +178,7 @@ def _mpirun(tmp_path: Path, name: str, ranks: int) -> list[dict]:
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
-@pytest.mark.parametrize("name", ["beam", "plate", "triangles", "plate_both"])
+@pytest.mark.parametrize("name", ["beam", "plate", "triangles", "plate_both", "plate_gamg"])
 def test_petsc_statics_reproduce_the_serial_runtime(tmp_path, name, ranks):
     s, kw = _serial(name)
     ref = solve_static(s, **kw)
@@ -163,6 +190,20 @@ def test_petsc_statics_reproduce_the_serial_runtime(tmp_path, name, ranks):
         assert np.abs(q - ref.q).max() < 1e-9 * scale, (np.abs(q - ref.q).max(), scale)
     assert res[0]["q"] == res[-1]["q"]  # every rank holds the same result
     assert res[0]["iterations"] == ref.iterations
+    if name.endswith("_gamg"):  # the options database reached the engine's KSP
+        assert (res[0]["ksp"], res[0]["pc"]) == ("cg", "gamg") and res[0]["krylov"] > 1
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_petsc_near_null_space_is_the_rigid_body_motions(tmp_path, ranks):
+    """The near-null space the engine gives GAMG: six orthonormal vectors (3 translations, 3
+    rotations of every nodal vector) that the stiffness of an unsupported plate at its stress-free
+    reference maps to zero (a rigid motion strains nothing): ‖K v‖ at round-off of ‖K‖."""
+    for r in _mpirun(tmp_path, "rigid_modes", ranks):
+        assert "error" not in r, r
+        assert r["n"] == 6
+        np.testing.assert_allclose(r["gram"], np.eye(6), atol=1e-12)
+        assert max(r["Kv"]) < 1e-12 * r["norm"], (r["Kv"], r["norm"])
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
