@@ -3,6 +3,7 @@ projection to 10⁷ coordinates from what is measured here.
 
     python benchmarks/petsc_scaling.py [--quick] [--sizes-scaling 128] [--large 256] [--overhead 64]
                                        [--ranks 1 2] [--json out.json]
+    python benchmarks/petsc_scaling.py --large-only --large 256     (the 256 × 256 plate on 2 ranks alone)
 
 Run it on an otherwise idle machine with at least 2 cores (the figures of a loaded machine measure
 the load: the wall times and the 1 → 2 speed-up mean nothing there; the CPU times, memory, fill and
@@ -12,7 +13,8 @@ The problem is the static benchmark of benchmarks/plates_at_scale.py: a square b
 h = 10 mm, clamped on all edges, under its weight, one load step, full Newton, MUMPS Cholesky.
 Every measurement is a fresh ``mpiexec -n R python petsc_scaling.py --child ...``; each rank
 reports its wall and CPU time for the build (Model → System, done by every rank) and for
-solve_static, its peak resident memory (getrusage), its owned and ghost coordinates, and MUMPS's
+solve_static, its peak resident memory (getrusage) after the build, after the engine's set-up
+(its local pattern and matrix share) and at the end, its owned and ghost coordinates, and MUMPS's
 factor size (INFOG(29), entries of the factors over all ranks) and memory (INFOG(21): the largest
 rank's MB, INFOG(22): all ranks').
 
@@ -46,21 +48,23 @@ def _env() -> dict:
 # ---------------------------------------------------------------------------------- child side
 def child_petsc(n: int) -> None:
     from petsc_solvers import model
-    from ancfgen.runtime.petsc_engine import _context
+    from ancfgen.runtime.petsc_engine import _context, petsc
     from ancfgen.runtime.static import solve_static
     import numpy as np
+    petsc()  # PETSc's libraries loaded before anything is measured (a constant of every rank)
     w0, c0 = time.perf_counter(), time.process_time()
     s = model(n)
     w1, c1 = time.perf_counter(), time.process_time()
     rss_build = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    ctx = _context(s)  # the engine's set-up: this rank's local pattern, the matrix, the KSP
+    rss_setup = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     r = solve_static(s, engine="petsc")
     w2, c2 = time.perf_counter(), time.process_time()
-    ctx = _context(s)
     F = ctx.ksp.getPC().getFactorMatrix()
     own = (ctx.need >= ctx.lo) & (ctx.need < ctx.hi)
     info = ctx.A.getInfo(ctx.PETSc.Mat.InfoType.GLOBAL_SUM)
     me = dict(rank=ctx.rank, build_wall=w1 - w0, build_cpu=c1 - c0, solve_wall=w2 - w1, solve_cpu=c2 - c1,
-              rss_build_mb=rss_build / 1024, rss_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+              rss_build_mb=rss_build / 1024, rss_setup_mb=rss_setup / 1024, rss_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
               owned=ctx.hi - ctx.lo, ghosts=int(np.sum(~own)), iterations=r.iterations)
     allr = ctx.comm.tompi4py().gather(me, root=0)
     if ctx.rank == 0:
@@ -110,19 +114,26 @@ def projection(runs: list[dict], target: float = 1e7, ranks=(64, 256, 1024)) -> 
     out = []
     ns = [r["free"] for r in one]
     c_f, p_f = fit(ns, [r["factor_entries"] for r in one])
-    # the build's memory: affine in n (the interpreter, numpy, PETSc and the kernels are the constant)
+    # the build's memory: affine in n (the interpreter, numpy, PETSc and the kernels are the constant);
+    # every rank builds the System (numbering, constraints, loads: replicated), then the engine's
+    # set-up (the rank's local pattern and its share of the matrix: distributed) adds to it
     ms = [r["per_rank"][0]["rss_build_mb"] for r in one]
     mn, mm = sum(ns) / len(ns), sum(ms) / len(ms)
     b_m = sum((a - mn) * (b - mm) for a, b in zip(ns, ms)) / sum((a - mn) ** 2 for a in ns)
     a_m = mm - b_m * mn
+    per = [(r["free"] / r["ranks"], p.get("rss_setup_mb", p["rss_build_mb"]) - p["rss_build_mb"])
+           for r in runs if r for p in r["per_rank"]]
+    b_d = sum(d for _, d in per) / max(sum(x for x, _ in per), 1)  # MB per local coordinate
     nnz_row = one[-1]["nnz"] / one[-1]["free"]
     mumps_b = one[-1]["mumps_mb_sum"] * 1e6 / one[-1]["factor_entries"]  # MUMPS bytes per factor entry
     out.append("inputs (measured here):")
     out.append(f"  factor entries  L(n) = {c_f:.3g} n^{p_f:.3f}   (MUMPS INFOG(29), {len(one)} sizes on 1 rank; "
                "2-D nested dissection: ~n log n)")
     out.append(f"  MUMPS memory    {mumps_b:.1f} bytes per factor entry (INFOG(22) / INFOG(29) at n = {ns[-1]})")
-    out.append(f"  model build     {a_m:.0f} MB + {b_m * 1e6:.0f} bytes × n per rank (peak RSS after the build, affine fit; "
-               "every rank builds the whole model)")
+    out.append(f"  model build     {a_m:.0f} MB + {b_m * 1e6:.0f} bytes × n per rank (peak RSS after Model.build(), affine "
+               "fit: replicated on every rank)")
+    out.append(f"  engine set-up   {b_d * 1e6:.0f} bytes × n/P per rank (peak RSS growth of the set-up per local coordinate: "
+               "the rank's pattern and matrix share)")
     out.append(f"  matrix          {nnz_row:.1f} non-zeros per row (AIJ: 12 bytes each)")
     if two:
         g = two[-1]
@@ -140,12 +151,12 @@ def projection(runs: list[dict], target: float = 1e7, ranks=(64, 256, 1024)) -> 
     out.append(f"projection for n = {N:.0e} coordinates (≈ {N / 12 / 1e6:.2f} M plate nodes):")
     out.append(f"  MUMPS factor {L:.3g} entries = {L * mumps_b / 1e9:.0f} GB in all; iterative (CG + AMG): matrix "
                f"{N * nnz_row * 12 / 1e9:.0f} GB + hierarchy ≈ 0.5× that + 6 vectors {6 * N * 8 / 1e9:.1f} GB")
-    hdr = f"  {'ranks':>6} {'model/rank GB':>14} {'(partitioned)':>14} {'MUMPS/rank GB':>14} {'CG+AMG/rank GB':>15}" \
+    hdr = f"  {'ranks':>6} {'model/rank GB':>14} {'(local build)':>14} {'MUMPS/rank GB':>14} {'CG+AMG/rank GB':>15}" \
           f" {'ghosts MB, strips':>17} {'2-D blocks':>10} {'final gather MB':>15}"
     out.append(hdr)
     for P in ranks:
-        model_rank = (a_m + b_m * N) / 1e3
-        part = (a_m + b_m * N / P) / 1e3
+        model_rank = (a_m + b_m * N + b_d * N / P) / 1e3
+        part = (a_m + (b_m + b_d) * N / P) / 1e3
         mumps_rank = L * mumps_b / P / 1e9
         it_rank = 1.5 * N * nnz_row * 12 / P / 1e9 + 6 * N / P * 8 / 1e9
         # strips: each rank exchanges 2 cuts of gcoef·√N coordinates; with a 2-D block partition of P
@@ -155,8 +166,8 @@ def projection(runs: list[dict], target: float = 1e7, ranks=(64, 256, 1024)) -> 
         gather = N * 8 / 1e6  # the whole x to every rank, once when a solve returns
         out.append(f"  {P:>6} {model_rank:>14.1f} {part:>14.2f} {mumps_rank:>14.2f} {it_rank:>15.2f} "
                    f"{ghost_strip:>17.2f} {ghost_block:>10.3f} {gather:>15.0f}")
-    out.append("  model/rank: today every rank builds the whole model (the first limit); (partitioned): what an element")
-    out.append("  partition with local builds would give. ghosts MB: what one rank receives per residual or")
+    out.append("  model/rank: the replicated System (every rank numbers the whole model) + this rank's share of the")
+    out.append("  engine's set-up; (local build): if the System too were built per rank. ghosts MB: what one rank receives per residual or")
     out.append("  matrix-vector product, with today's strips of the mesh order (two cuts across the plate) and")
     out.append("  with a 2-D block partition; final gather: the result's whole x to every rank, once per solve.")
     out.append("  MUMPS adds its own traffic (the factorisation's fronts), not modelled here.")
@@ -171,11 +182,16 @@ def main() -> None:
     ap.add_argument("--large", type=int, default=256)
     ap.add_argument("--overhead", type=int, default=64)
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--large-only", action="store_true", help="only the --large plate on 2 ranks")
     ap.add_argument("--json")
     args = ap.parse_args()
     if args.child:
         kind, n = args.child[0], int(args.child[1])
         (child_petsc if kind == "petsc" else child_native)(n)
+        return
+    if args.large_only:
+        r = run(["petsc", str(args.large)], 2)
+        print(json.dumps(r, indent=1))
         return
     if args.quick:
         scaling, large, over = [32, 64], None, 32
