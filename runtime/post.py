@@ -133,8 +133,10 @@ def _set(system, q, set_index: int):
     return system.sets[set_index], q.astype(float, copy=False)
 
 
-def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> np.ndarray:
-    """r at the reference points of every element of a set (``reference_points``).
+def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0,
+                     elements: slice = slice(None)) -> np.ndarray:
+    """r at the reference points of every element of a set (``reference_points``), or of the
+    ``elements`` slice of it (a parallel writer's share).
 
     Returns (n_el, points, m) for beams, (n_el, points², m) for rectangles,
     (n_el, points(points + 1)/2, m) for triangles, (n_el, 2^(dim−1) points, m) for beam bodies and
@@ -143,11 +145,15 @@ def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0)
     s, q = _set(system, q, set_index)
     el, m = s.el, system.model.m
     xi = reference_points(el, points)
-    qe = q[s.dof_map].reshape(s.n, el.n_shape, m)
-    out = np.empty((s.n, xi.shape[0], m))
+    dof_map, par = s.dof_map[elements], s.par[elements]
+    ne = dof_map.shape[0]
+    qe = q[dof_map].reshape(ne, el.n_shape, m)
+    out = np.empty((ne, xi.shape[0], m))
+    if ne == 0:
+        return out
     # elements with identical parameters share one table (uniform meshes: a single evaluation;
     # a triangle mesh has one per element, since the vertex coordinates are parameters)
-    uniq, inv = np.unique(s.par, axis=0, return_inverse=True)
+    uniq, inv = np.unique(par, axis=0, return_inverse=True)
     for u, pe in enumerate(uniq):
         S = el.shape(xi, pe)  # (npts, N)
         sel = np.nonzero(inv.ravel() == u)[0]
@@ -155,11 +161,13 @@ def sample_positions(system, q: np.ndarray, points: int = 9, set_index: int = 0)
     return out
 
 
-def sample_mesh(system, q: np.ndarray, points: int = 9, set_index: int = 0) -> tuple[np.ndarray, str, np.ndarray]:
+def sample_mesh(system, q: np.ndarray, points: int = 9, set_index: int = 0,
+                elements: slice = slice(None)) -> tuple[np.ndarray, str, np.ndarray]:
     """(positions (n_el · npts, m), cell type, cells (n_cells, nv) into those positions): the sampled
-    set as a mesh of segments, quads or triangles. Every element keeps its own sample points (shared
-    element edges are duplicated), so the cells never mix two elements' fields."""
-    r = sample_positions(system, q, points, set_index)
+    set (or its ``elements`` slice) as a mesh of segments, quads or triangles. Every element keeps
+    its own sample points (shared element edges are duplicated), so the cells never mix two
+    elements' fields."""
+    r = sample_positions(system, q, points, set_index, elements)
     ne, npt, m = r.shape
     kind, local = reference_cells(system.sets[set_index].el, points)
     cells = (np.arange(ne)[:, None, None] * npt + local[None]).reshape(-1, local.shape[1])

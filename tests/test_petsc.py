@@ -79,8 +79,11 @@ MODELS = textwrap.dedent('''
         return m, dict(kw, petsc_options={"ksp_type": "cg", "pc_type": "gamg", "ksp_rtol": "1e-13",
                                           "ksp_norm_type": "unpreconditioned", "ksp_max_it": "5000"})
 
-    def rigid_modes():   # the near-null space of an unsupported plate, and a spatial beam's
+    def rigid_modes():   # the near-null space of an unsupported plate
         return free_plate()
+
+    def pvtu_plate():   # statics, then the parallel VTK writer (one piece per rank)
+        return plate()
 
     def diverging():   # far past what one Newton step of 3 iterations can reach
         m, kw = beam()
@@ -146,6 +149,9 @@ SCRIPT = MODELS + textwrap.dedent('''
         else:
             r = solve_static(s, engine="petsc", **kw)
             res = dict(q=r.q.tolist(), iterations=r.iterations)
+            if name == "pvtu_plate":
+                from ancfgen.runtime.vtk import write_pvtu
+                res["pvtu"] = str(write_pvtu(s, r.q, out + ".pvtu", points=3))
             if name.endswith("_gamg"):
                 from ancfgen.runtime.petsc_engine import _context
                 ksp = _context(s).ksp
@@ -204,6 +210,45 @@ def test_petsc_near_null_space_is_the_rigid_body_motions(tmp_path, ranks):
         assert r["n"] == 6
         np.testing.assert_allclose(r["gram"], np.eye(6), atol=1e-12)
         assert max(r["Kv"]) < 1e-12 * r["norm"], (r["Kv"], r["norm"])
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_parallel_vtk_pieces_make_the_serial_vtu(tmp_path, ranks):
+    """write_pvtu under mpiexec: one .vtu piece per rank, listed by the .pvtu with the pieces' own
+    array types; the pieces, concatenated in rank order, carry the points, cells and displacements
+    of the serial write_vtu of the serial solution (to the engines' 1e-9 agreement)."""
+    import xml.etree.ElementTree as ET
+    meshio = pytest.importorskip("meshio")
+    from ancfgen.runtime.vtk import write_vtu
+    s, kw = _serial("pvtu_plate")
+    ref = meshio.read(write_vtu(s, solve_static(s, **kw).q, tmp_path / "serial.vtu", points=3))
+    res = _mpirun(tmp_path, "pvtu_plate", ranks)
+    assert all("error" not in r for r in res), res
+    pvtu = Path(res[0]["pvtu"])
+    assert {r["pvtu"] for r in res} == {str(pvtu)}
+    root = ET.parse(pvtu).getroot()
+    assert root.get("type") == "PUnstructuredGrid"
+    grid = root.find("PUnstructuredGrid")
+    sources = [p.get("Source") for p in grid.findall("Piece")]
+    assert sources == [f"{pvtu.stem}_{k}.vtu" for k in range(ranks)]
+    declared = {(a.get("Name"), a.get("type"), a.get("NumberOfComponents"))
+                for tag in ("PPoints", "PPointData") for a in grid.find(tag).findall("PDataArray")}
+    pts, disp, cells, offset = [], [], [], 0
+    for src in sources:
+        piece = ET.parse(pvtu.parent / src).getroot().find("UnstructuredGrid/Piece")
+        arrays = {(a.get("Name"), a.get("type"), a.get("NumberOfComponents"))
+                  for tag in ("Points", "PointData") for a in piece.find(tag).findall("DataArray")}
+        assert declared <= arrays, (declared, arrays)
+        mesh = meshio.read(pvtu.parent / src)
+        pts.append(mesh.points)
+        disp.append(mesh.point_data["displacement"])
+        cells.append(mesh.cells[0].data + offset)
+        offset += len(mesh.points)
+    scale = np.abs(ref.point_data["displacement"]).max()
+    assert scale > 1e-3
+    np.testing.assert_allclose(np.concatenate(pts), ref.points, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(np.concatenate(disp), ref.point_data["displacement"], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(np.concatenate(cells), ref.cells[0].data)
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
