@@ -7,6 +7,8 @@ elements; results are scattered with ``np.bincount`` through index arrays comput
 from __future__ import annotations
 
 import functools
+import operator
+from collections.abc import Mapping
 
 import numpy as np
 import scipy.sparse as sps
@@ -27,7 +29,8 @@ STRAIGHT_TOL = 1e-9
 
 
 class _SetData:
-    """Buffers and cffi pointers of one element set, created once."""
+    """Reference data of one element set, and its buffers and cffi pointers for the Python-side
+    evaluation (allocated on first use: the native and PETSc engines have their own)."""
 
     def __init__(self, es, dof_map: np.ndarray, q0: np.ndarray):
         el = es.element
@@ -35,24 +38,28 @@ class _SetData:
         self.dof_map = dof_map
         self.flat = dof_map.ravel()
         self.par = np.ascontiguousarray(es.par)
-        self.qe = np.ascontiguousarray(q0[dof_map])
-        e0 = el.measures(self.qe, self.par)
+        e0 = el.measures(np.ascontiguousarray(q0[dof_map]), self.par)
         for t in el.terms:
             if t.kind == "magnitude":
                 sl = e0[:, t.offset:t.offset + t.nqp * t.nmeas]
                 scale = self.par[:, el.params.index(el.manifest["geometry"][0])][:, None]
                 sl[np.abs(sl) * scale < STRAIGHT_TOL] = 0.0
         self.e0 = np.ascontiguousarray(e0)
-        self.fe = np.empty((self.n, el.ndof))
-        self.We = np.empty(self.n)
-        p = el.ptr
-        self._args = (self.n, p(self.qe), p(self.e0), p(self.par))
         self._force = el.kernel("force")
         self._jac = el.kernel("jacobian")
         self._energy = el.kernel("energy")
-        self._pf, self._pW = p(self.fe, True), p(self.We, True)
-        self._Ke = None  # n_el × ndof² numbers: allocated by the first Python-side tangent only (the
-        # native and PETSc engines have their own, bounded, buffers)
+        self._args = None
+        self._Ke = None  # n_el × ndof² numbers: allocated by the first Python-side tangent only
+
+    def _buffers(self) -> None:
+        """qe, fe, We (n_el × ndof numbers each) and the kernels' argument pointers."""
+        if self._args is None:
+            el, p = self.el, self.el.ptr
+            self.qe = np.empty((self.n, el.ndof))
+            self.fe = np.empty((self.n, el.ndof))
+            self.We = np.empty(self.n)
+            self._args = (self.n, p(self.qe), p(self.e0), p(self.par))
+            self._pf, self._pW = p(self.fe, True), p(self.We, True)
 
     @property
     def Ke(self) -> np.ndarray:
@@ -64,18 +71,51 @@ class _SetData:
         return self._Ke
 
     def gather(self, q: np.ndarray) -> None:
+        self._buffers()
         np.take(q, self.dof_map, out=self.qe)
 
     def force(self) -> None:
+        self._buffers()
         self._force(*self._args, self._pf)
 
     def force_jacobian(self) -> None:
+        self._buffers()
         self.Ke  # noqa: B018 - the buffer, on first use
         self._jac(*self._args, self._pf, self._pK)
 
     def energy(self) -> float:
+        self._buffers()
         self._energy(*self._args, self._pW)
         return float(self.We.sum())
+
+
+class _SlotMap(Mapping):
+    """(node, vector, component) → global coordinate, read from the system's per-vector tables
+    (joined slots share a coordinate); iterates in slot order (node by node)."""
+
+    def __init__(self, system: "System"):
+        self._s = system
+
+    def __getitem__(self, key) -> int:
+        try:
+            node, v, c = key
+            if isinstance(node, float) and node.is_integer():
+                node = int(node)
+            node, c = operator.index(node), operator.index(c)
+            t = self._s._vector_table[v]
+        except (TypeError, ValueError, KeyError):
+            raise KeyError(key) from None
+        if not (0 <= node < t.shape[0] and 0 <= c < t.shape[1]) or t[node, c] < 0:
+            raise KeyError(key)
+        return int(t[node, c])
+
+    def __iter__(self):
+        s = self._s
+        for k in range(s._slot_node.size):
+            yield int(s._slot_node[k]), s._names[s._slot_vec[k]], int(s._slot_comp[k])
+
+    def __len__(self) -> int:
+        return int(self._s._slot_node.size)
 
 
 class System:
@@ -84,46 +124,61 @@ class System:
     def __init__(self, model: Model):
         self.model = model
         m = model.m
-        # 1. slots (node, vector, component) → coordinate, with joints identified (union–find)
-        slots: dict[tuple[int, str, int], int] = {}
-        values = []
-        for i, vecs in enumerate(model.node_vectors):
-            for v in sorted(vecs, key=lambda s: (len(s), s)):
-                for c in range(m):
-                    slots[(i, v, c)] = len(values)
-                    values.append(vecs[v][c])
-        parent = list(range(len(values)))
+        # 1. slots (node, vector, component) → coordinate, with joints identified (union–find).
+        # Slots are numbered node by node, a node's vectors in (length, name) order, then
+        # components; whole-array tables per vector name, no per-coordinate Python objects
+        nodes = model.node_vectors
+        nn = len(nodes)
+        names = sorted({v for vecs in nodes for v in vecs}, key=lambda t: (len(t), t))
+        has = np.zeros((nn, len(names)), bool)
+        for j, v in enumerate(names):
+            has[:, j] = np.fromiter((v in vecs for vecs in nodes), bool, nn)
+        rank = np.cumsum(has, axis=1) - 1
+        count = has.sum(axis=1) * m
+        first = np.zeros(nn + 1, dtype=np.int64)
+        np.cumsum(count, out=first[1:])
+        total = int(first[-1])
+        values = np.empty(total)
+        slot_table: dict[str, np.ndarray] = {}
+        self._slot_node = np.repeat(np.arange(nn, dtype=np.int64), count)
+        self._slot_vec = np.empty(total, dtype=np.int16)
+        self._slot_comp = np.tile(np.arange(m, dtype=np.int8), total // m)
+        self._names = names
+        for j, v in enumerate(names):
+            t = np.where(has[:, j, None], first[:-1, None] + rank[:, j, None] * m + np.arange(m), -1)
+            slot_table[v] = t
+            sel = t[has[:, j]]
+            values[sel] = np.array([vecs[v] for vecs in nodes if v in vecs]).reshape(sel.shape)
+            self._slot_vec[sel] = j
+        parent: dict[int, int] = {}  # union–find on the slots of joints only
 
         def root(k: int) -> int:
-            while parent[k] != k:
-                parent[k] = parent[parent[k]]
+            while parent.get(k, k) != k:
+                parent[k] = parent.get(parent[k], parent[k])
                 k = parent[k]
             return k
 
         for a, b, vecs in model.joints:
             for v in vecs:
                 for c in range(m):
-                    ra, rb = root(slots[(a, v, c)]), root(slots[(b, v, c)])
+                    ra, rb = root(int(slot_table[v][a, c])), root(int(slot_table[v][b, c]))
                     if ra != rb:
                         parent[max(ra, rb)] = min(ra, rb)
-        roots = np.array([root(k) for k in range(len(values))], dtype=np.int64)
+        roots = np.arange(total, dtype=np.int64)
+        for k in list(parent):
+            roots[k] = root(k)
         uniq = np.flatnonzero(roots == np.arange(roots.size))  # a class's root is its smallest slot
         number = np.full(roots.size, -1, dtype=np.int64)
         number[uniq] = np.arange(uniq.size)
         gslot = number[roots]
-        self._slot_keys = list(slots)  # slot k's (node, vector, component); labels name a class by its root
-        self._root_slot = uniq
-        self.slot_of = dict(zip(self._slot_keys, gslot.tolist()))
+        self._root_slot = uniq  # labels name a class by its root
         self.n = int(uniq.size)
-        self.q0 = np.asarray(values, dtype=float)[uniq]
+        self.q0 = values[uniq]
         # (node, component) → coordinate, per vector name (−1: the node has no such vector)
-        self._vector_table: dict[str, np.ndarray] = {}
-        nn = len(model.node_vectors)
-        for k, (node, v, c) in enumerate(self._slot_keys):
-            t = self._vector_table.get(v)
-            if t is None:
-                t = self._vector_table[v] = np.full((nn, m), -1, dtype=np.int64)
-            t[node, c] = gslot[k]
+        self._vector_table: dict[str, np.ndarray] = {
+            v: np.where(t >= 0, gslot[np.maximum(t, 0)], -1) for v, t in slot_table.items()}
+        del slot_table, values, roots, number
+        self.slot_of = _SlotMap(self)
 
         # 2. prescribed coordinates
         self.q_fixed = {}
@@ -227,8 +282,8 @@ class System:
         g = int(g)
         if not 0 <= g < self.n:
             return f"coordinate {g}"
-        node, v, c = self._slot_keys[self._root_slot[g]]
-        return f"node {node} {v}.{COMPONENTS[c]}"
+        k = self._root_slot[g]
+        return f"node {int(self._slot_node[k])} {self._names[self._slot_vec[k]]}.{COMPONENTS[self._slot_comp[k]]}"
 
     def reduced_label(self, i: int) -> str:
         return self.label(self.free[i])
