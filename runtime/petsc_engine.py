@@ -2,7 +2,7 @@
 
 Run a script under ``mpiexec -n N python script.py`` and call ``solve_static(system,
 engine="petsc")``: every rank builds the same Model and System — the numbering, constraint
-elimination and loads, about 0.4 kB per coordinate; the serial engines' sparsity pattern and mass
+elimination and loads, about 0.2 kB per coordinate; the serial engines' sparsity pattern and mass
 matrix are built only on first use, which this engine never makes — and the driver (load
 stepping, convergence test, errors) is the serial one, runtime/static.py. Each Newton step is
 PETSc's:
