@@ -38,18 +38,34 @@ class _SetData:
         self.dof_map = dof_map
         self.flat = dof_map.ravel()
         self.par = np.ascontiguousarray(es.par)
-        e0 = el.measures(np.ascontiguousarray(q0[dof_map]), self.par)
-        for t in el.terms:
-            if t.kind == "magnitude":
-                sl = e0[:, t.offset:t.offset + t.nqp * t.nmeas]
-                scale = self.par[:, el.params.index(el.manifest["geometry"][0])][:, None]
-                sl[np.abs(sl) * scale < STRAIGHT_TOL] = 0.0
-        self.e0 = np.ascontiguousarray(e0)
+        self._q0 = q0  # the system's reference state (shared, not copied): e0 on first use
+        self._e0 = None
         self._force = el.kernel("force")
         self._jac = el.kernel("jacobian")
         self._energy = el.kernel("energy")
         self._args = None
         self._Ke = None  # n_el × ndof² numbers: allocated by the first Python-side tangent only
+
+    @property
+    def e0(self) -> np.ndarray:
+        """The reference measures of every element (n_el, n_measures), computed on first use."""
+        if self._e0 is None:
+            self._e0 = self.reference_measures(slice(None))
+        return self._e0
+
+    def reference_measures(self, elements: slice) -> np.ndarray:
+        """e0 of the ``elements`` slice (a distributed engine's own elements), without computing the
+        others'. A magnitude-type term's reference curvature below STRAIGHT_TOL is an exact zero."""
+        if self._e0 is not None:
+            return self._e0[elements]
+        el, par = self.el, self.par[elements]
+        e0 = el.measures(np.ascontiguousarray(self._q0[self.dof_map[elements]]), par)
+        for t in el.terms:
+            if t.kind == "magnitude":
+                sl = e0[:, t.offset:t.offset + t.nqp * t.nmeas]
+                scale = par[:, el.params.index(el.manifest["geometry"][0])][:, None]
+                sl[np.abs(sl) * scale < STRAIGHT_TOL] = 0.0
+        return np.ascontiguousarray(e0)
 
     def _buffers(self) -> None:
         """qe, fe, We (n_el × ndof numbers each) and the kernels' argument pointers."""

@@ -88,20 +88,31 @@ def coordinate_indices(system, idx: Any, name: str) -> list[int]:
     return out
 
 
-def system_data(system) -> None:
+def system_data(system, e0: bool = True) -> None:
     """The built system's element parameters, reference measures and loads are finite (they may have
-    been edited after ``build()``); a ModelError names the element set and entry if not."""
+    been edited after ``build()``); a ModelError names the element set and entry if not. With
+    ``e0=False`` the reference measures are checked only where already computed (a distributed
+    engine computes and checks its own elements', runtime/petsc_engine.py)."""
     for k, s in enumerate(system.sets):
-        for what, a in (("parameters", s.par), ("reference measures e0", s.e0)):
-            bad = np.argwhere(~np.isfinite(a))
-            if bad.size:
-                e, j = (int(v) for v in bad[0][:2]) if a.ndim == 2 else (int(bad[0][0]), 0)
-                col = f" {s.el.params[j]}" if what == "parameters" and j < len(s.el.params) else ""
-                raise ModelError(f"element set {k} ({s.el.name}): {what}{col} of element {e} is "
-                                 f"{show(a[e, j] if a.ndim == 2 else a[e])}, not finite; rebuild the model")
+        arrays = [("parameters", s.par)]
+        if e0 or s._e0 is not None:
+            arrays.append(("reference measures e0", s.e0))
+        for what, a in arrays:
+            element_data(k, s, what, a)
     bad = np.flatnonzero(~np.isfinite(system.F_ext))
     if bad.size:
         raise ModelError(f"external loads are not finite at {_names(system, bad)}; check the model's loads")
+
+
+def element_data(k: int, s, what: str, a: np.ndarray, first: int = 0) -> None:
+    """A ModelError naming the first non-finite entry of set k's per-element array ``a`` (its
+    elements numbered from ``first``), if any."""
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        e, j = (int(v) for v in bad[0][:2]) if a.ndim == 2 else (int(bad[0][0]), 0)
+        col = f" {s.el.params[j]}" if what == "parameters" and j < len(s.el.params) else ""
+        raise ModelError(f"element set {k} ({s.el.name}): {what}{col} of element {first + e} is "
+                         f"{show(a[e, j] if a.ndim == 2 else a[e])}, not finite; rebuild the model")
 
 
 def energy_balance(system, result, q0: np.ndarray | None, h: float, tol: float = ENERGY_TOL) -> None:

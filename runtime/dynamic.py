@@ -59,7 +59,7 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     outputs = checks.coordinate_indices(system, outputs, "outputs")
     q0 = None if q0 is None else checks.state_vector(system, q0, "q0")
     v0 = None if v0 is None else checks.state_vector(system, v0, "v0")
-    checks.system_data(system)
+    checks.system_data(system, e0=engine != "petsc")  # the PETSc engine checks its own elements'
     if refresh is None:
         refresh = "reference"
         auto_corot = engine == "auto" and newton == "modified"

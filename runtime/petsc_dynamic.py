@@ -168,8 +168,8 @@ class _Stepper:
 
     def strain_energy(self, X) -> float:
         q = self._state(X)
-        return self.allsum(sum(float(np.sum(st.el.energy(np.ascontiguousarray(q[dm]), st.e0[a:b], st.par[a:b])))
-                               for st, a, b, dm, red in self.ctx.parts if b > a))
+        return self.allsum(sum(float(np.sum(st.el.energy(np.ascontiguousarray(q[dm]), e0, st.par[a:b])))
+                               for (st, a, b, dm, red), e0 in zip(self.ctx.parts, self.ctx.e0s) if b > a))
 
 
 def integrate_petsc(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: str = "generalized-alpha",

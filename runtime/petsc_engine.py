@@ -2,8 +2,9 @@
 
 Run a script under ``mpiexec -n N python script.py`` and call ``solve_static(system,
 engine="petsc")``: every rank builds the same Model and System — the numbering, constraint
-elimination and loads, about 0.2 kB per coordinate; the serial engines' sparsity pattern and mass
-matrix are built only on first use, which this engine never makes — and the driver (load
+elimination and loads, about 0.1 kB per coordinate; the reference measures e0 are computed (and
+checked finite) for the rank's own elements only, and the serial engines' sparsity pattern and
+mass matrix are built only on first use, which this engine never makes — and the driver (load
 stepping, convergence test, errors) is the serial one, runtime/static.py. Each Newton step is
 PETSc's:
 
@@ -168,6 +169,10 @@ class _Distributed:
             need.append(red[red >= 0])
         need = _sorted_unique(np.concatenate(need)) if need else np.zeros(0, np.int64)
         self.need = need.astype(PETSc.IntType)
+        # the reference measures of this rank's elements only (the System computes none of them for
+        # this engine), checked finite here: the same error on every rank
+        self.e0s = [st.reference_measures(slice(a, b)) for st, a, b, dm, red in self.parts]
+        self._collective(self._check_e0)
         self.xloc = PETSc.Vec().createSeq(len(self.need), comm=PETSc.COMM_SELF)
         is_need = PETSc.IS().createGeneral(self.need, comm=PETSc.COMM_SELF)
         self.scatter = PETSc.Scatter().create(self.x, is_need, self.xloc, None)
@@ -194,6 +199,24 @@ class _Distributed:
             opts.setValue("pc_gamg_reuse_interpolation", "0")
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
+
+    def _check_e0(self) -> None:
+        from .checks import element_data
+        for k, ((st, a, b, dm, red), e0) in enumerate(zip(self.parts, self.e0s)):
+            element_data(k, st, "reference measures e0", e0, first=a)
+
+    def _collective(self, check) -> None:
+        """Run ``check`` on every rank; if it raises a ModelError on any, raise the first rank's
+        message on all (no rank continues into a collective call alone)."""
+        try:
+            check()
+            msg = None
+        except ModelError as exc:
+            msg = str(exc)
+        msgs = self.comm.tompi4py().allgather(msg) if self.size > 1 else [msg]
+        bad = [m for m in msgs if m is not None]
+        if bad:
+            raise ModelError(bad[0])
 
     def _preallocation(self) -> tuple[np.ndarray, np.ndarray]:
         """(d_nnz, o_nnz) of the owned rows: every rank's local row lengths (split by the row
@@ -297,11 +320,11 @@ class _Distributed:
         PETSc, loc = self.PETSc, self.local
         floc = np.zeros(loc.nl) if f is not None else None
         data = np.zeros(loc.nnz) if A is not None else None
-        for (st, a, b, dm, red), chunks in zip(self.parts, loc.chunks):
+        for (st, a, b, dm, red), e0s, chunks in zip(self.parts, self.e0s, loc.chunks):
             for e0, p0, p1, rel, c0, c1, lrel in chunks:
                 e1 = min(e0 + loc.chunk, b - a)
                 qe = np.ascontiguousarray(q[dm[e0:e1]])
-                e0_, par = st.e0[a + e0:a + e1], st.par[a + e0:a + e1]
+                e0_, par = e0s[e0:e1], st.par[a + e0:a + e1]
                 if A is not None:
                     fe, Ke = st.el.force_jacobian(qe, e0_, par)
                     loc.add(data, p0, p1, rel, Ke)

@@ -39,7 +39,7 @@ def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: floa
     """
     if q_start is not None:
         q_start = checks.state_vector(system, q_start, "q_start")
-    checks.system_data(system)
+    checks.system_data(system, e0=engine != "petsc")  # the PETSc engine checks its own elements'
     if load_steps < 1:
         raise ValueError(f"load_steps = {load_steps} must be ≥ 1")
     if criterion not in ("increment", "both"):

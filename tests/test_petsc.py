@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancfgen.runtime.errors import ConvergenceError, SingularModelError  # noqa: F401
+from ancfgen.runtime.errors import ConvergenceError, ModelError, SingularModelError  # noqa: F401
 from ancfgen.runtime.static import solve_static
 
 
@@ -85,6 +85,9 @@ MODELS = textwrap.dedent('''
     def pvtu_plate():   # statics, then the parallel VTK writer (one piece per rank)
         return plate()
 
+    def nan_reference():   # the reference state edited after build(): non-finite reference measures
+        return plate()
+
     def diverging():   # far past what one Newton step of 3 iterations can reach
         m, kw = beam()
         return m, dict(load_steps=1, max_iter=3, adaptive=False)
@@ -120,6 +123,8 @@ SCRIPT = MODELS + textwrap.dedent('''
     rank = MPI.COMM_WORLD.Get_rank()
     m, kw = globals()[name]()
     s = m.build()
+    if name == "nan_reference":
+        s.q0[s.index(0, "r", 0)] = float("nan")
     from ancfgen.runtime.petsc_engine import petsc
     for k, v in kw.pop("petsc_options", {}).items():
         petsc().Options().setValue(k, v)
@@ -263,6 +268,14 @@ def test_petsc_errors_are_the_serial_ones_on_every_rank(tmp_path, ranks):
     res = _mpirun(tmp_path, "diverging", ranks)
     assert all(r.get("error") == "ConvergenceError" for r in res), res
     assert len({r["message"] for r in res}) == 1
+    # each rank checks the reference measures of its own elements: the serial message on all
+    s, kw = _serial("nan_reference")
+    s.q0[s.index(0, "r", 0)] = float("nan")
+    with pytest.raises(ModelError) as serial:
+        solve_static(s, **kw)
+    assert "reference measures e0 of element 0" in str(serial.value)
+    res = _mpirun(tmp_path, "nan_reference", ranks)
+    assert {(r.get("error"), r.get("message")) for r in res} == {("ModelError", str(serial.value))}, res
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
