@@ -69,10 +69,7 @@ class _Stepper:
         s = self.system = system
         lo, hi = ctx.lo, ctx.hi
         n = s.free.size
-        Mf = s.reduce(s.M)[lo:hi].tocsr()
-        self.M = PETSc.Mat().createAIJ(((hi - lo, n), (hi - lo, n)), csr=(
-            Mf.indptr.astype(PETSc.IntType), Mf.indices.astype(PETSc.IntType), Mf.data), comm=ctx.comm)
-        self.M.assemble()
+        self.M = ctx.mass_matrix()  # in parallel, on the tangent's pattern
         own = s.free[lo:hi]
         self.F = ctx.x.duplicate()
         self.F.setArray(s.F_ext[own])
@@ -171,8 +168,8 @@ class _Stepper:
 
     def strain_energy(self, X) -> float:
         q = self._state(X)
-        return self.allsum(sum(float(np.sum(st.el.energy(np.ascontiguousarray(q[dm]), st.e0[a:b], st.par[a:b])))
-                               for st, a, b, dm, red in self.ctx.parts if b > a))
+        return self.allsum(sum(float(np.sum(st.el.energy(np.ascontiguousarray(q[dm]), e0, st.par[a:b])))
+                               for (st, a, b, dm, red), e0 in zip(self.ctx.parts, self.ctx.e0s) if b > a))
 
 
 def integrate_petsc(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: str = "generalized-alpha",

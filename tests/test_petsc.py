@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancfgen.runtime.errors import ConvergenceError, SingularModelError  # noqa: F401
+from ancfgen.runtime.errors import ConvergenceError, ModelError, SingularModelError  # noqa: F401
 from ancfgen.runtime.static import solve_static
 
 
@@ -74,6 +74,20 @@ MODELS = textwrap.dedent('''
         m, kw = plate()
         return m, dict(kw, criterion="both")
 
+    def plate_gamg():   # the iterative option: CG + GAMG with the engine's rigid-body near-null space
+        m, kw = plate()
+        return m, dict(kw, petsc_options={"ksp_type": "cg", "pc_type": "gamg", "ksp_rtol": "1e-13",
+                                          "ksp_norm_type": "unpreconditioned", "ksp_max_it": "5000"})
+
+    def rigid_modes():   # the near-null space of an unsupported plate
+        return free_plate()
+
+    def pvtu_plate():   # statics, then the parallel VTK writer (one piece per rank)
+        return plate()
+
+    def nan_reference():   # the reference state edited after build(): non-finite reference measures
+        return plate()
+
     def diverging():   # far past what one Newton step of 3 iterations can reach
         m, kw = beam()
         return m, dict(load_steps=1, max_iter=3, adaptive=False)
@@ -109,8 +123,24 @@ SCRIPT = MODELS + textwrap.dedent('''
     rank = MPI.COMM_WORLD.Get_rank()
     m, kw = globals()[name]()
     s = m.build()
+    if name == "nan_reference":
+        s.q0[s.index(0, "r", 0)] = float("nan")
+    from ancfgen.runtime.petsc_engine import petsc
+    for k, v in kw.pop("petsc_options", {}).items():
+        petsc().Options().setValue(k, v)
     try:
-        if name.startswith("modes_"):
+        if name == "rigid_modes":
+            from ancfgen.runtime.petsc_engine import _context
+            ctx = _context(s)
+            ctx.element_forces(s.q0, None, ctx.A)   # K at the stress-free reference
+            vecs = ctx.near_null.getVecs()
+            t = ctx.x.duplicate()
+            res = dict(n=len(vecs), Kv=[], gram=[[a.dot(b) for b in vecs] for a in vecs],
+                       norm=ctx.A.norm(ctx.PETSc.NormType.FROBENIUS))
+            for v in vecs:
+                ctx.A.mult(v, t)
+                res["Kv"].append(t.norm())
+        elif name.startswith("modes_"):
             from ancfgen.runtime.eigen import natural_frequencies
             r = natural_frequencies(s, 6, engine="petsc")
             res = dict(f=r.frequencies_hz.tolist(), shapes=r.shapes.tolist())
@@ -124,6 +154,13 @@ SCRIPT = MODELS + textwrap.dedent('''
         else:
             r = solve_static(s, engine="petsc", **kw)
             res = dict(q=r.q.tolist(), iterations=r.iterations)
+            if name == "pvtu_plate":
+                from ancfgen.runtime.vtk import write_pvtu
+                res["pvtu"] = str(write_pvtu(s, r.q, out + ".pvtu", points=3))
+            if name.endswith("_gamg"):
+                from ancfgen.runtime.petsc_engine import _context
+                ksp = _context(s).ksp
+                res.update(pc=ksp.getPC().getType(), ksp=ksp.getType(), krylov=ksp.getIterationNumber())
     except Exception as exc:
         res = dict(error=type(exc).__name__, message=str(exc))
     with open(f"{out}.{rank}.json", "w") as fh:
@@ -135,6 +172,7 @@ def _serial(name: str):
     ns: dict = {}
     exec(MODELS, ns)
     m, kw = ns[name]()
+    kw.pop("petsc_options", None)
     return m.build(), kw
 
 
@@ -151,7 +189,7 @@ def _mpirun(tmp_path: Path, name: str, ranks: int) -> list[dict]:
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
-@pytest.mark.parametrize("name", ["beam", "plate", "triangles", "plate_both"])
+@pytest.mark.parametrize("name", ["beam", "plate", "triangles", "plate_both", "plate_gamg"])
 def test_petsc_statics_reproduce_the_serial_runtime(tmp_path, name, ranks):
     s, kw = _serial(name)
     ref = solve_static(s, **kw)
@@ -163,6 +201,59 @@ def test_petsc_statics_reproduce_the_serial_runtime(tmp_path, name, ranks):
         assert np.abs(q - ref.q).max() < 1e-9 * scale, (np.abs(q - ref.q).max(), scale)
     assert res[0]["q"] == res[-1]["q"]  # every rank holds the same result
     assert res[0]["iterations"] == ref.iterations
+    if name.endswith("_gamg"):  # the options database reached the engine's KSP
+        assert (res[0]["ksp"], res[0]["pc"]) == ("cg", "gamg") and res[0]["krylov"] > 1
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_petsc_near_null_space_is_the_rigid_body_motions(tmp_path, ranks):
+    """The near-null space the engine gives GAMG: six orthonormal vectors (3 translations, 3
+    rotations of every nodal vector) that the stiffness of an unsupported plate at its stress-free
+    reference maps to zero (a rigid motion strains nothing): ‖K v‖ at round-off of ‖K‖."""
+    for r in _mpirun(tmp_path, "rigid_modes", ranks):
+        assert "error" not in r, r
+        assert r["n"] == 6
+        np.testing.assert_allclose(r["gram"], np.eye(6), atol=1e-12)
+        assert max(r["Kv"]) < 1e-12 * r["norm"], (r["Kv"], r["norm"])
+
+
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_parallel_vtk_pieces_make_the_serial_vtu(tmp_path, ranks):
+    """write_pvtu under mpiexec: one .vtu piece per rank, listed by the .pvtu with the pieces' own
+    array types; the pieces, concatenated in rank order, carry the points, cells and displacements
+    of the serial write_vtu of the serial solution (to the engines' 1e-9 agreement)."""
+    import xml.etree.ElementTree as ET
+    meshio = pytest.importorskip("meshio")
+    from ancfgen.runtime.vtk import write_vtu
+    s, kw = _serial("pvtu_plate")
+    ref = meshio.read(write_vtu(s, solve_static(s, **kw).q, tmp_path / "serial.vtu", points=3))
+    res = _mpirun(tmp_path, "pvtu_plate", ranks)
+    assert all("error" not in r for r in res), res
+    pvtu = Path(res[0]["pvtu"])
+    assert {r["pvtu"] for r in res} == {str(pvtu)}
+    root = ET.parse(pvtu).getroot()
+    assert root.get("type") == "PUnstructuredGrid"
+    grid = root.find("PUnstructuredGrid")
+    sources = [p.get("Source") for p in grid.findall("Piece")]
+    assert sources == [f"{pvtu.stem}_{k}.vtu" for k in range(ranks)]
+    declared = {(a.get("Name"), a.get("type"), a.get("NumberOfComponents"))
+                for tag in ("PPoints", "PPointData") for a in grid.find(tag).findall("PDataArray")}
+    pts, disp, cells, offset = [], [], [], 0
+    for src in sources:
+        piece = ET.parse(pvtu.parent / src).getroot().find("UnstructuredGrid/Piece")
+        arrays = {(a.get("Name"), a.get("type"), a.get("NumberOfComponents"))
+                  for tag in ("Points", "PointData") for a in piece.find(tag).findall("DataArray")}
+        assert declared <= arrays, (declared, arrays)
+        mesh = meshio.read(pvtu.parent / src)
+        pts.append(mesh.points)
+        disp.append(mesh.point_data["displacement"])
+        cells.append(mesh.cells[0].data + offset)
+        offset += len(mesh.points)
+    scale = np.abs(ref.point_data["displacement"]).max()
+    assert scale > 1e-3
+    np.testing.assert_allclose(np.concatenate(pts), ref.points, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(np.concatenate(disp), ref.point_data["displacement"], rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(np.concatenate(cells), ref.cells[0].data)
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
@@ -177,6 +268,14 @@ def test_petsc_errors_are_the_serial_ones_on_every_rank(tmp_path, ranks):
     res = _mpirun(tmp_path, "diverging", ranks)
     assert all(r.get("error") == "ConvergenceError" for r in res), res
     assert len({r["message"] for r in res}) == 1
+    # each rank checks the reference measures of its own elements: the serial message on all
+    s, kw = _serial("nan_reference")
+    s.q0[s.index(0, "r", 0)] = float("nan")
+    with pytest.raises(ModelError) as serial:
+        solve_static(s, **kw)
+    assert "reference measures e0 of element 0" in str(serial.value)
+    res = _mpirun(tmp_path, "nan_reference", ranks)
+    assert {(r.get("error"), r.get("message")) for r in res} == {("ModelError", str(serial.value))}, res
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
