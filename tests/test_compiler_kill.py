@@ -13,9 +13,10 @@ import pytest
 
 pytestmark = pytest.mark.skipif(os.name != "posix" or not Path("/proc").is_dir(), reason="POSIX with /proc")
 
-# The loader first takes Python's own Ctrl-C handler: a disposition of SIG_IGN survives exec, and
-# in the full suite the test twice ran in a pytest-xdist worker whose children started with SIGINT
-# ignored (the loader then never saw the signal and slept on). A user at a terminal has the default.
+# The loader first takes Python's own Ctrl-C handler: pytest-xdist's workers run with SIGINT
+# ignored (measured: SIG_IGN in a worker until a test that runs asyncio, such as the notebook
+# test, happens to restore the default), SIG_IGN survives exec, and a loader started from such a
+# worker never saw the signal. A user at a terminal has the default handler.
 LOADER = textwrap.dedent("""\
     import signal, sys
     signal.signal(signal.SIGINT, signal.default_int_handler)
