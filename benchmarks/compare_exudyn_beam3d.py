@@ -221,15 +221,20 @@ def rel_error(tip, ref, L: float) -> float:
     return float(np.hypot(tip[0] - ref[0], tip[1] - ref[1]) / L)
 
 
-def run(ns, reps: int, log=print) -> dict:
+def _label(tol: float) -> str:
+    return "Exudyn " + f"{tol:g}".replace("e-0", "e-")  # "Exudyn 1e-8", as in the tables above
+
+
+def run(ns, reps: int, log=print, exudyn_tols=(1e-10, 1e-8)) -> dict:
     from ancfgen.examples.references import elastica_tip_load
     ref_static = elastica_tip_load(1.0)  # (x/L, δ/L) for PL²/EI = 1; L = 1
     rows = []
     for n in ns:
         log(f"static n = {n}")
-        res = interleaved({"Exudyn 1e-10": lambda: exu_static(n, 1e-10), "ancfgen": lambda: anc_static(n),
-                           "Exudyn 1e-8": lambda: exu_static(n, 1e-8)}, reps, log)
-        for k in ("Exudyn 1e-10", "Exudyn 1e-8"):
+        runs = {_label(t): (lambda t=t: exu_static(n, t)) for t in exudyn_tols}
+        runs["ancfgen"] = lambda: anc_static(n)
+        res = interleaved(runs, reps, log)
+        for k in (_label(t) for t in exudyn_tols):
             rows.append(dict(case="static elastica PL²/EI = 1", n=n, exudyn=k, exu_ms=res[k]["median_s"] * 1e3,
                              anc_ms=res["ancfgen"]["median_s"] * 1e3,
                              ratio=res[k]["median_s"] / res["ancfgen"]["median_s"],
@@ -242,9 +247,10 @@ def run(ns, reps: int, log=print) -> dict:
         log(f"pendulum n = {n}: converged reference (ancfgen, {4 * n} elements, h = {H_STEP / 4:g}) …")
         ref = anc_pendulum(4 * n, H_STEP / 4)["tip"]
         ref2 = anc_pendulum(2 * n, H_STEP / 2)["tip"]
-        res = interleaved({"Exudyn 1e-10": lambda: exu_pendulum(n, 1e-10), "ancfgen": lambda: anc_pendulum(n),
-                           "Exudyn 1e-8": lambda: exu_pendulum(n, 1e-8)}, reps, log)
-        for k in ("Exudyn 1e-10", "Exudyn 1e-8"):
+        runs = {_label(t): (lambda t=t: exu_pendulum(n, t)) for t in exudyn_tols}
+        runs["ancfgen"] = lambda: anc_pendulum(n)
+        res = interleaved(runs, reps, log)
+        for k in (_label(t) for t in exudyn_tols):
             rows.append(dict(case=f"pendulum {T_END:g} s, h = {H_STEP:g}", n=n, exudyn=k, exu_ms=res[k]["median_s"] * 1e3,
                              anc_ms=res["ancfgen"]["median_s"] * 1e3,
                              ratio=res[k]["median_s"] / res["ancfgen"]["median_s"],
@@ -275,6 +281,9 @@ def main(argv=None) -> int:
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--ns", type=int, nargs="+", default=[16, 64, 256])
     p.add_argument("--quick", action="store_true", help="n = 16, 2 repetitions")
+    p.add_argument("--exudyn-tols", type=float, nargs="+", default=[1e-10, 1e-8],
+                   help="Exudyn's Newton tolerances to run (at n = 256 its static case at 1e-10 runs for "
+                        "more than 10 minutes; 1e-8 alone gives the row)")
     p.add_argument("--json")
     a = p.parse_args(argv)
     ns, reps = ([16], 2) if a.quick else (a.ns, a.reps)
@@ -285,7 +294,7 @@ def main(argv=None) -> int:
     except ImportError:
         print("Exudyn is not installed: pip install exudyn==1.13.6 (the [bench] extra)", file=sys.stderr)
         return 2
-    out = run(ns, reps, log=lambda s: print(s, file=sys.stderr))
+    out = run(ns, reps, log=lambda s: print(s, file=sys.stderr), exudyn_tols=a.exudyn_tols)
     print(table(out["rows"]))
     if a.json:
         with open(a.json, "w") as fh:
