@@ -295,11 +295,10 @@ def _on_line(expr, A, B):
     return sp.Poly(e, s).all_coeffs() if e != 0 else []
 
 
-def _linear_row(e: sp.Expr, coef: tuple) -> list:
-    """The row [∂e/∂k for k in coef] of an expression linear and homogeneous in coef. Read from the
-    expanded terms (the constraint rows of a macro element have rational coefficients), and from
-    derivatives where a term is anything else."""
-    where = {k: i for i, k in enumerate(coef)}
+def _linear_row(e: sp.Expr, coef: tuple, where: dict) -> list:
+    """The row [∂e/∂k for k in coef] of an expression linear and homogeneous in coef (``where``: k →
+    its position). Read from the expanded terms (the constraint rows of a macro element have
+    rational coefficients), and from derivatives where a term is anything else."""
     row = [sp.Integer(0)] * len(coef)
     for term, c in sp.expand(e).as_coefficients_dict().items():
         i = where.get(term)
@@ -348,7 +347,8 @@ def c1_basis(domain: CompositeRectangle, degree: int = 3, normal_slope_degree: i
             dn = sp.diff(P[owners[0]], XI if A[0] == B[0] else ETA)
             cs = _on_line(dn, A, B)[::-1]  # ascending powers of s
             eqs += cs[normal_slope_degree + 1:]
-    Amat = sp.Matrix([_linear_row(e, coef) for e in eqs if e != 0])
+    where = {k: i for i, k in enumerate(coef)}
+    Amat = sp.Matrix([_linear_row(e, coef, where) for e in eqs if e != 0])
     Z = sp.Matrix.hstack(*Amat.nullspace())  # coefficients of the constrained space, one column each
     rank = len(coef) - Z.cols
 
