@@ -1,4 +1,4 @@
-"""Why integrate(engine="petsc") does not use PETSc's TS alpha2 (runtime/petsc_dynamic.py).
+"""Why integrate(engine="petsc") does not use PETSc's TS alpha2 (runtime/engines/petsc/dynamic.py).
 
     python benchmarks/petsc_alpha2_check.py
 

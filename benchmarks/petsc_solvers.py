@@ -7,11 +7,11 @@ what cost?
 The problem is the static benchmark of benchmarks/plates_at_scale.py: a square bfs_plate, 1 m,
 h = 10 mm (a/h = 100), clamped on all four edges, under its weight. One linear system per size,
 the first Newton step's: K(q0) Δq = F on the free coordinates, assembled by the PETSc engine
-(runtime/petsc_engine.py). Solvers:
+(runtime/engines/petsc/engine.py). Solvers:
 
 - MUMPS: the engine's default, a Cholesky factorisation (``preonly`` + ``cholesky``);
 - CG + GAMG, PETSc's smoothed aggregation, once plain and once with the near-null space the engine
-  sets on its tangent (runtime/petsc_engine.py, ``_Distributed._rigid_modes``): the plate's
+  sets on its tangent (runtime/engines/petsc/engine.py, ``_Distributed._rigid_modes``): the plate's
   rigid-body motions, translations and infinitesimal rotations applied to every nodal vector r,
   r_x, r_y, r_xy of the reference, orthonormalised — what an AMG for elasticity needs to build its
   coarse spaces. ``solve_static(engine="petsc")`` with ``-ksp_type cg -pc_type gamg`` gets it;

@@ -1,4 +1,4 @@
-"""The kernel cache loads only what this user built (runtime/compile.py, "Trust").
+"""The kernel cache loads only what this user built (runtime/kernels/compile.py, "Trust").
 
 A planted entry (COMPLETE + .so, with a correct SHA-256: the key is predictable) used to be loaded
 and run; a truncated .so with a recomputed COMPLETE killed the process with a bus error."""

@@ -1,4 +1,4 @@
-"""The solver boundary (runtime/checks.py): wrong-length, non-finite or non-numeric state vectors
+"""The solver boundary (runtime/system/validate.py): wrong-length, non-finite or non-numeric state vectors
 and degenerate models get a ModelError naming what is wrong, in every engine."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The compiler does not outlive the loader (runtime/compile.py: _run_build_child)."""
+"""The compiler does not outlive the loader (runtime/kernels/compile.py: _run_build_child)."""
 from __future__ import annotations
 
 import os

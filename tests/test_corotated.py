@@ -1,5 +1,5 @@
 """The co-rotated modified-Newton iteration matrix of the native engine (refresh='corotated',
-runtime/native_c/loops.c: rot_save … rot_apply; runtime/native.py: _Context.rotation_tables).
+runtime/engines/native/c/loops.c: rot_save … rot_apply; runtime/engines/native/engine.py: _Context.rotation_tables).
 
 The converged answer does not depend on the iteration matrix, only the convergence speed does:
 every policy must give the trajectory of full Newton (and of the Python engine) to the solver

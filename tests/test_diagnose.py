@@ -1,4 +1,4 @@
-"""runtime/diagnose.py: an under-constrained model's error names its free rigid-body motions (from
+"""runtime/system/diagnose.py: an under-constrained model's error names its free rigid-body motions (from
 the null space of the reduced tangent), not only where elimination met the zero pivots."""
 from __future__ import annotations
 

@@ -194,7 +194,7 @@ def test_api_reference_builds_without_warnings(tmp_path):
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "warn" not in (r.stdout + r.stderr).lower(), r.stdout + r.stderr
     api = tmp_path / "api-docs"
-    for page in ("ancfgen/runtime.html", "ancfgen/runtime/model.html", "ancfgen/runtime/static.html",
+    for page in ("ancfgen/runtime.html", "ancfgen/runtime/model.html", "ancfgen/runtime/solvers/static.html",
                  "ancfgen/generator/check.html", "ancfgen/generator/library/bfs_plate.html"):
         assert (api / page).is_file(), page
     assert not (api / "ancfgen" / "runtime" / "_namespace.html").exists()

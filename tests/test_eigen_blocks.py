@@ -1,4 +1,4 @@
-"""Natural frequencies by decoupled blocks (runtime/eigen.py): at a straight or flat reference K
+"""Natural frequencies by decoupled blocks (runtime/solvers/eigen.py): at a straight or flat reference K
 and M split exactly into the blocks of the vector components (a beam's axial and transverse
 coordinates, a plate's in-plane and out-of-plane ones), solved one by one.
 

@@ -1,8 +1,8 @@
-"""Fuzz the kernel wrappers (runtime/element.py): arrays of random shapes, dtypes, strides and
+"""Fuzz the kernel wrappers (runtime/kernels/element.py): arrays of random shapes, dtypes, strides and
 memory orders, with NaN/inf. Invariant: a result of the documented shape, equal to the result
 for a C-contiguous float64 copy of the same input (strides never change what C reads), or a
 KernelArgumentError naming the argument; never a crash. NaN/inf are IEEE values to the kernels
-(they come out as NaN/inf; the solvers refuse them at their start, runtime/checks.py)."""
+(they come out as NaN/inf; the solvers refuse them at their start, runtime/system/validate.py)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The native engine's band LDLᵀ (runtime/native_c/band.c): symmetric positive definite iteration
+"""The native engine's band LDLᵀ (runtime/engines/native/c/band.c): symmetric positive definite iteration
 matrices are assembled straight into the lower band and factorised without pivoting, anything
 else is assembled afresh and factorised by the pivoted LU; both are checked against numpy's dense
 solve of the same assembled matrix, and M·x against the dense mass matrix."""

@@ -1,4 +1,4 @@
-"""The native (C) engine agrees with the Python reference engine (runtime/native.py, native_c/)."""
+"""The native (C) engine agrees with the Python reference engine (runtime/engines/native/engine.py, runtime/engines/native/c/)."""
 from __future__ import annotations
 
 import csv

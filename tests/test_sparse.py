@@ -362,7 +362,7 @@ def test_threaded_element_passes_are_deterministic_and_equal_the_python_assembly
 @pytest.mark.parametrize("k", range(4))
 @pytest.mark.parametrize("vector_blocks", [True, False])
 def test_petsc_local_patterns_of_two_ranks_sum_to_the_coo_matrix(k, vector_blocks, monkeypatch):
-    """The PETSc engine's per-rank pattern (runtime/petsc_engine.py: each rank only its elements,
+    """The PETSc engine's per-rank pattern (runtime/engines/petsc/engine.py: each rank only its elements,
     numbered over the coordinates they touch): random, unsymmetric element blocks of two element
     halves, assembled in chunks of 7 elements and mapped to global rows and columns, sum to
     scipy's COO matrix of all blocks on the free coordinates; by the nodal-vector graph and entry

@@ -1,0 +1,485 @@
+"""An engine on PETSc (petsc4py, MPI): the static Newton solve of a model distributed over ranks.
+
+Run a script under ``mpiexec -n N python script.py`` and call ``solve_static(system,
+engine="petsc")``: every rank builds the same Model and System — the numbering, constraint
+elimination and loads, about 0.1 kB per coordinate; the reference measures e0 are computed (and
+checked finite) for the rank's own elements only, and the serial engines' sparsity pattern and
+mass matrix are built only on first use, which this engine never makes — and the driver (load
+stepping, convergence test, errors) is the serial one, runtime/solvers/static.py. Each Newton step is
+PETSc's:
+
+- rank r owns a contiguous block of the free coordinates (PETSc's default row layout) and a
+  contiguous block of every element set; it evaluates its elements with the same generated
+  kernels and kernel cache as the serial runtime, ``CHUNK`` elements per call;
+- the tangent is a parallel AIJ matrix. Each rank sums its elements' matrices into compressed
+  rows over the coordinates they touch (owned and ghost), through positions computed once from
+  the node adjacency of its own elements only, and adds those rows to the matrix (off-rank rows
+  travel with PETSc's assembly); the preallocation is the ranks' row counts summed. No rank holds
+  anything the size of the whole model's matrix. The residual is a parallel vector; each rank's
+  ghost coordinates come through a VecScatter;
+- the linear solve is a KSP (default: a direct Cholesky by MUMPS, ``-ksp_type preonly -pc_type
+  cholesky -pc_factor_mat_solver_type mumps``; any PETSc options database entry overrides it,
+  e.g. ``-ksp_type cg -pc_type gamg``). The tangent carries the rigid-body motions of the
+  reference as its near-null space (translations, and rotations applied to every nodal vector),
+  which GAMG uses to build its coarse spaces (benchmarks/petsc_solvers.py: several times fewer
+  iterations on a thin plate);
+- constraints are eliminated exactly as in the serial runtime (the unknowns are the free
+  coordinates), and the converged state returns on every rank as the usual StaticResult.
+
+A singular or indefinite tangent gives the serial runtime's SingularModelError on every rank (the
+factorisation's failure is collective in PETSc), so no rank is left waiting.
+
+Needs petsc4py (and mpi4py for more than one rank): see the README's set-up. Without them the
+rest of ancfgen works as before and ``engine="petsc"`` says in one line what to install.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...errors import ConvergenceError, ModelError, SingularModelError
+from ...solvers.results import Iteration
+
+INSTALL_HINT = ("apt-get install petsc-dev, then PETSC_DIR=$(pkg-config --variable=prefix PETSc) "
+                "pip install --no-build-isolation petsc4py==3.18.5 mpi4py (see the README's set-up)")
+# MUMPS's null-pivot detection (ICNTL(24) = 1) makes a singular tangent visible: INFOG(28) counts
+# the null pivots, and a solve with any is refused like the serial runtime's zero pivots
+DEFAULT_OPTIONS = {"ksp_type": "preonly", "pc_type": "cholesky", "pc_factor_mat_solver_type": "mumps",
+                   "mat_mumps_icntl_24": "1"}
+LINEAR_RESIDUAL_TOL = 1e-6  # ‖A Δx + r‖ ≤ this · ‖r‖, else the solve failed (an iterative KSP, a singular A)
+
+
+def petsc():
+    """The initialised petsc4py.PETSc module, or a ModelError naming what to install."""
+    try:
+        import petsc4py
+    except ImportError as exc:
+        raise ModelError(f"engine='petsc' needs petsc4py ({exc}): {INSTALL_HINT}") from None
+    import sys
+    petsc4py.init(sys.argv)
+    from petsc4py import PETSc
+    return PETSc
+
+
+def available() -> bool:
+    try:
+        import petsc4py  # noqa: F401
+        return True
+    except ImportError:
+        return False
+
+
+CHUNK = 512  # elements per kernel call of the parallel assembly: bounded buffers (~chunk·ndof² numbers)
+SERIAL_MESSAGE_LIMIT = 200_000  # free coordinates up to which a singular tangent is re-factorised serially
+# (on every rank) to name the free coordinates, as the serial runtime's message does
+
+
+class _LocalPattern:
+    """This rank's elements summed into compressed rows over the coordinates they touch (owned and
+    ghost: ``need``, sorted global free numbers), with every element entry's storage position
+    precomputed per chunk of ``CHUNK`` elements relative to the chunk's range of positions: the
+    assembly is one kernel call and one short ``np.bincount`` per chunk, and nothing of the size
+    of the whole model is built on any rank."""
+
+    def __init__(self, lred_maps: list[np.ndarray], nl: int, m: int | None):
+        from ...linalg.linsolve import _VectorBlocks, _sorted_unique
+        self.chunk = CHUNK
+        blocks = _VectorBlocks.of(nl, lred_maps, m) if nl and m else None
+        if blocks is not None:
+            # the pattern on the graph of nodal vectors (m² fewer pairs than entries); its storage is
+            # compressed columns, the same as compressed rows for this symmetric pattern
+            indptr, indices, positions = blocks.compressed_columns()
+        else:  # coordinates not in vectors of m consecutive numbers: entry by entry
+            keys = _sorted_unique(np.concatenate([self._keys(rm, nl) for rm in lred_maps]))
+            cols = keys // max(nl, 1)
+            indices = (keys - cols * nl).astype(np.int32)
+            indptr = np.zeros(nl + 1, dtype=np.int64)
+            np.cumsum(np.bincount(cols, minlength=nl), out=indptr[1:])
+            positions = []
+            for rm in lred_maps:
+                nd = rm.shape[1]
+                r, c = np.repeat(rm, nd, axis=1).ravel(), np.tile(rm, (1, nd)).ravel()
+                pos = np.full(r.size, keys.size, dtype=np.int64)
+                ok = (r >= 0) & (c >= 0)
+                pos[ok] = np.searchsorted(keys, c[ok] * nl + r[ok])
+                positions.append(pos)
+            del keys, cols
+        self.nl, self.indptr, self.indices = nl, indptr, indices
+        self.nnz = int(indptr[-1])
+        # compressed columns → rows: entry (a, b) of an element block lies at the CSC position of (b, a)
+        self.chunks: list[list[tuple]] = []  # per set: (first element, p0, p1, rel, c0, c1, lrel)
+        for rm, pos in zip(lred_maps, positions):
+            ne, nd = rm.shape
+            pos = pos.reshape(ne, nd, nd)
+            out = []
+            for e0 in range(0, ne, self.chunk):
+                pc = np.ascontiguousarray(pos[e0:e0 + self.chunk].transpose(0, 2, 1)).reshape(-1)
+                real = pc[pc < self.nnz]
+                p0, p1 = (int(real.min()), int(real.max()) + 1) if real.size else (0, 0)
+                rel = np.where(pc < self.nnz, pc - p0, p1 - p0).astype(np.int32)
+                lc = rm[e0:e0 + self.chunk].reshape(-1)
+                lreal = lc[lc >= 0]
+                c0, c1 = (int(lreal.min()), int(lreal.max()) + 1) if lreal.size else (0, 0)
+                lrel = np.where(lc >= 0, lc - c0, c1 - c0).astype(np.int32)
+                out.append((e0, p0, p1, rel, c0, c1, lrel))
+            self.chunks.append(out)
+
+    @staticmethod
+    def _keys(rm: np.ndarray, nl: int) -> np.ndarray:
+        nd = rm.shape[1]
+        r, c = np.repeat(rm, nd, axis=1).ravel(), np.tile(rm, (1, nd)).ravel()
+        ok = (r >= 0) & (c >= 0)
+        return c[ok] * nl + r[ok]
+
+    def assemble(self, block) -> np.ndarray:
+        """The local rows' storage from ``block(k, e0, e1)``: set k's blocks of its elements e0:e1."""
+        data = np.zeros(self.nnz)
+        for k, chunks in enumerate(self.chunks):
+            for e0, p0, p1, rel, *_ in chunks:
+                self.add(data, p0, p1, rel, block(k, e0, e0 + self.chunk))
+        return data
+
+    @staticmethod
+    def add(out: np.ndarray, lo: int, hi: int, rel: np.ndarray, values: np.ndarray) -> None:
+        """out[lo:hi] += the values summed by their chunk-relative positions (hi − lo: dropped)."""
+        if hi > lo:
+            out[lo:hi] += np.bincount(rel, weights=values.reshape(-1), minlength=hi - lo + 1)[:hi - lo]
+
+
+class _Distributed:
+    """A system's PETSc objects and this rank's share of the elements, created once."""
+
+    def __init__(self, system):
+        PETSc = self.PETSc = petsc()
+        self.comm = PETSc.COMM_WORLD
+        self.rank, self.size = self.comm.getRank(), self.comm.getSize()
+        self.system = system
+        n = system.free.size
+        self.x = PETSc.Vec().createMPI((PETSc.DECIDE, n), comm=self.comm)
+        self.lo, self.hi = self.x.getOwnershipRange()
+        self.ranges = np.asarray(self.x.getOwnershipRanges(), dtype=np.int64)
+        self.r = self.x.duplicate()
+        # this rank's elements: a contiguous share of every set, and the free coordinates they touch
+        from ...linalg.linsolve import _sorted_unique
+        self.parts, need = [], []
+        for st in system.sets:
+            a, b = st.n * self.rank // self.size, st.n * (self.rank + 1) // self.size
+            dm = st.dof_map[a:b]
+            red = system.reduced[dm]
+            self.parts.append((st, a, b, dm, red))
+            need.append(red[red >= 0])
+        need = _sorted_unique(np.concatenate(need)) if need else np.zeros(0, np.int64)
+        self.need = need.astype(PETSc.IntType)
+        # the reference measures of this rank's elements only (the System computes none of them for
+        # this engine), checked finite here: the same error on every rank
+        self.e0s = [st.reference_measures(slice(a, b)) for st, a, b, dm, red in self.parts]
+        self._collective(self._check_e0)
+        self.xloc = PETSc.Vec().createSeq(len(self.need), comm=PETSc.COMM_SELF)
+        is_need = PETSc.IS().createGeneral(self.need, comm=PETSc.COMM_SELF)
+        self.scatter = PETSc.Scatter().create(self.x, is_need, self.xloc, None)
+        # local numbering: position in need (−1: fixed); the local pattern and its global columns
+        lred = [np.where(red >= 0, np.searchsorted(need, np.maximum(red, 0)), -1) for *_, red in self.parts]
+        self.local = loc = _LocalPattern(lred, int(need.size), system.model.m)
+        del lred
+        self.rowptr = loc.indptr.astype(PETSc.IntType)
+        self.cols = self.need[loc.indices]  # global column of every local entry
+        self.nnz = self._preallocation()
+        loc.indptr = loc.indices = None  # rowptr and cols replace them
+        self.A = self.new_matrix()
+        self.near_null = self._rigid_modes()
+        self.A.setNearNullSpace(self.near_null)
+        self.ksp = PETSc.KSP().create(comm=self.comm)
+        opts = PETSc.Options()
+        for k, v in DEFAULT_OPTIONS.items():
+            if not opts.hasName(k):
+                opts.setValue(k, v)
+        if opts.getString("pc_type", "") == "gamg" and not opts.hasName("pc_gamg_reuse_interpolation"):
+            # a Newton tangent changes between iterations: GAMG's kept interpolation (and its smoothers'
+            # eigenvalue estimates) then make the preconditioner indefinite (CG fails with
+            # DIVERGED_INDEFINITE_PC at the second iteration of the nonlinear test plate)
+            opts.setValue("pc_gamg_reuse_interpolation", "0")
+        self.ksp.setOperators(self.A)
+        self.ksp.setFromOptions()
+
+    def _check_e0(self) -> None:
+        from ...system.validate import element_data
+        for k, ((st, a, b, dm, red), e0) in enumerate(zip(self.parts, self.e0s)):
+            element_data(k, st, "reference measures e0", e0, first=a)
+
+    def _collective(self, check) -> None:
+        """Run ``check`` on every rank; if it raises a ModelError on any, raise the first rank's
+        message on all (no rank continues into a collective call alone)."""
+        try:
+            check()
+            msg = None
+        except ModelError as exc:
+            msg = str(exc)
+        msgs = self.comm.tompi4py().allgather(msg) if self.size > 1 else [msg]
+        bad = [m for m in msgs if m is not None]
+        if bad:
+            raise ModelError(bad[0])
+
+    def _preallocation(self) -> tuple[np.ndarray, np.ndarray]:
+        """(d_nnz, o_nnz) of the owned rows: every rank's local row lengths (split by the row
+        owner's column block) summed over ranks: exact where one rank's elements cover a row, an
+        upper bound on rows shared by several ranks (PETSc frees the unused room at assembly)."""
+        PETSc, loc = self.PETSc, self.local
+        counts = np.diff(loc.indptr)
+        owner = np.searchsorted(self.ranges, self.need, side="right") - 1
+        lo_e = np.repeat(self.ranges[owner].astype(np.int32), counts)
+        hi_e = np.repeat(self.ranges[owner + 1].astype(np.int32), counts)
+        diag = (self.cols >= lo_e) & (self.cols < hi_e)
+        del lo_e, hi_e
+        d = np.add.reduceat(diag, loc.indptr[:-1].astype(np.int64)) if loc.nnz else np.zeros(loc.nl, np.int64)
+        d = np.where(counts > 0, d, 0)
+        out = []
+        for v in (d, counts - d):
+            V = self.x.duplicate()
+            V.set(0.0)
+            V.setValues(self.need, v.astype(float), addv=PETSc.InsertMode.ADD_VALUES)
+            V.assemblyBegin()
+            V.assemblyEnd()
+            out.append(np.rint(V.getArray(readonly=True)).astype(np.int64))
+            V.destroy()
+        m, n = self.hi - self.lo, self.system.free.size
+        return (np.minimum(out[0], m).astype(PETSc.IntType), np.minimum(out[1], n - m).astype(PETSc.IntType))
+
+    def _rigid_modes(self):
+        """The near-null space for an algebraic multigrid (GAMG): the plate's (or beam's) rigid-body
+        motions on the owned free coordinates, orthonormalised: m translations of the positions,
+        and the infinitesimal rotations e_k × v applied to every nodal vector v (position and
+        slopes) of the reference, which leave every strain of the stress-free state unchanged."""
+        PETSc, s = self.PETSc, self.system
+        m = s.model.m
+        own = s.free[self.lo:self.hi]
+        where = np.full(s.n, -1, dtype=np.int64)
+        where[own] = np.arange(own.size)
+        axes = (2,) if m == 2 else (0, 1, 2)  # in-plane rotation only for m = 2
+        B = np.zeros((own.size, m + len(axes)))
+        for vec, table in s._vector_table.items():
+            ok = (table >= 0).all(axis=1)
+            t = table[ok]
+            val = s.q0[t]  # (nodes, m): the reference vector
+            for c in range(m):
+                w = where[t[:, c]]
+                sel = w >= 0
+                if vec == "r":
+                    B[w[sel], c] = 1.0
+                for j, k in enumerate(axes):
+                    # (e_k × v)_c
+                    if m == 3:
+                        e = np.zeros(3)
+                        e[k] = 1.0
+                        rot = np.cross(e, val)[:, c]
+                    else:
+                        rot = (-val[:, 1], val[:, 0])[c]
+                    B[w[sel], m + j] = rot[sel]
+        vecs = []
+        for k in range(B.shape[1]):
+            v = self.x.duplicate()
+            v.setArray(B[:, k])
+            for w in vecs:  # Gram–Schmidt, twice for round-off (MatNullSpaceCreate needs orthonormal)
+                v.axpy(-v.dot(w), w)
+            for w in vecs:
+                v.axpy(-v.dot(w), w)
+            nv = v.norm()
+            if nv > 1e-10 * max(1.0, np.sqrt(own.size)):
+                v.scale(1.0 / nv)
+                vecs.append(v)
+        return PETSc.NullSpace().create(vectors=vecs, comm=self.comm)
+
+    def new_matrix(self):
+        """A parallel AIJ matrix preallocated with the pattern of the reduced tangent."""
+        PETSc, n, m = self.PETSc, self.system.free.size, self.hi - self.lo
+        A = PETSc.Mat().createAIJ(((m, n), (m, n)), nnz=self.nnz, comm=self.comm)
+        A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
+        return A
+
+    @staticmethod
+    def default_options() -> dict:
+        return dict(DEFAULT_OPTIONS)
+
+    def gather(self, q: np.ndarray) -> np.ndarray:
+        """q with this rank's ghost free coordinates taken from the distributed x."""
+        self.scatter.scatter(self.x, self.xloc, addv=self.PETSc.InsertMode.INSERT_VALUES,
+                             mode=self.PETSc.ScatterMode.FORWARD)
+        q = q.copy()
+        q[self.system.free[self.need]] = self.xloc.getArray(readonly=True)
+        return q
+
+    def _add_matrix(self, A, data: np.ndarray) -> None:
+        """A ← the local rows' sums, added over ranks (off-rank rows travel with PETSc's assembly)."""
+        PETSc = self.PETSc
+        A.zeroEntries()
+        A.setValuesIJV(self.rowptr, self.cols, data[:self.local.nnz], addv=PETSc.InsertMode.ADD_VALUES,
+                       rowmap=self.need)
+        A.assemble()
+
+    def element_forces(self, q: np.ndarray, f, A, scale: float = 1.0) -> None:
+        """f ← the internal force of this rank's elements at q, summed over ranks (when f is a
+        Vec) and A ← scale · K(q) (when A is a Mat), on the free coordinates."""
+        PETSc, loc = self.PETSc, self.local
+        floc = np.zeros(loc.nl) if f is not None else None
+        data = np.zeros(loc.nnz) if A is not None else None
+        for (st, a, b, dm, red), e0s, chunks in zip(self.parts, self.e0s, loc.chunks):
+            for e0, p0, p1, rel, c0, c1, lrel in chunks:
+                e1 = min(e0 + loc.chunk, b - a)
+                qe = np.ascontiguousarray(q[dm[e0:e1]])
+                e0_, par = e0s[e0:e1], st.par[a + e0:a + e1]
+                if A is not None:
+                    fe, Ke = st.el.force_jacobian(qe, e0_, par)
+                    loc.add(data, p0, p1, rel, Ke)
+                else:
+                    fe = st.el.force(qe, e0_, par)
+                if floc is not None:
+                    loc.add(floc, c0, c1, lrel, fe)
+        if f is not None:
+            f.set(0.0)
+            f.setValues(self.need, floc, addv=PETSc.InsertMode.ADD_VALUES)
+            f.assemblyBegin()
+            f.assemblyEnd()
+        if A is not None:
+            if scale != 1.0:
+                data *= scale
+            self._add_matrix(A, data)
+
+    def mass_matrix(self):
+        """The constant mass matrix on the free coordinates, assembled in parallel like K."""
+        def block(k, e0, e1):
+            st, a, b = self.parts[k][:3]
+            return st.el.mass(st.par[a + e0:a + min(e1, b - a)])
+        data = self.local.assemble(block)
+        M = self.new_matrix()
+        self._add_matrix(M, data)
+        return M
+
+    def evaluate(self, q: np.ndarray, lam: float, tangent: bool) -> float:
+        """r ← f(q) − λ F_ext on the free coordinates (and A ← K(q)); returns ‖r‖."""
+        s, PETSc = self.system, self.PETSc
+        self.element_forces(q, self.r, self.A if tangent else None)
+        self.fnorm = self.r.norm()  # ‖f‖ on the free coordinates (the serial 'both' criterion's scale)
+        # − λ F_ext on the owned rows (each rank adds its own range once)
+        own = np.arange(self.lo, self.hi)
+        self.r.setValues(own.astype(PETSc.IntType), -lam * s.F_ext[s.free[own]], addv=PETSc.InsertMode.ADD_VALUES)
+        self.r.assemblyBegin()
+        self.r.assemblyEnd()
+        return self.r.norm()
+
+    def null_pivots(self) -> int:
+        """Null pivots MUMPS found in the last factorisation (0 for another solver)."""
+        try:
+            F = self.ksp.getPC().getFactorMatrix()
+            return int(F.getMumpsInfog(28))
+        except Exception:  # not MUMPS, or no factorisation (an iterative KSP)
+            return 0
+
+    def solved(self, dx) -> bool:
+        """‖A Δx − b‖ ≤ LINEAR_RESIDUAL_TOL ‖b‖ for the right-hand side b = self.r (collective)."""
+        t = self.r.duplicate()
+        self.A.mult(dx, t)
+        t.axpy(-1.0, self.r)
+        return bool(t.norm() <= LINEAR_RESIDUAL_TOL * max(self.r.norm(), 1e-300))
+
+    def full(self, v) -> np.ndarray:
+        """A distributed vector as a numpy array on every rank."""
+        scat, seq = self.PETSc.Scatter.toAll(v)
+        scat.scatter(v, seq, addv=self.PETSc.InsertMode.INSERT_VALUES, mode=self.PETSc.ScatterMode.FORWARD)
+        return seq.getArray(readonly=True).copy()
+
+
+def _context(system) -> _Distributed:
+    ctx = system.__dict__.get("_ancfgen_petsc")
+    if ctx is None:
+        ctx = system.__dict__["_ancfgen_petsc"] = _Distributed(system)
+    return ctx
+
+
+def newton_petsc(system, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_iter: int,
+                 criterion: str, rtol_residual: float, history: list, modified: bool = False,
+                 fresh: bool = False) -> tuple[np.ndarray, bool]:
+    """Newton iterations at one load factor on PETSc (the contract of reference.newton): the
+    tangent assembled in parallel and solved by the KSP; the increment criterion of the serial
+    runtime, ‖Δq‖ ≤ atol + rtol‖q‖ on the free coordinates. ``modified`` keeps the KSP's factors
+    while the increments contract by half."""
+    from ...solvers.schemes import THETA_MODIFIED
+    ctx = _context(system)
+    PETSc = ctx.PETSc
+    free = system.free
+    q = np.array(q, dtype=float)
+    ctx.x.setValues(np.arange(ctx.lo, ctx.hi, dtype=PETSc.IntType), q[free[ctx.lo:ctx.hi]])
+    ctx.x.assemble()
+    dx = ctx.x.duplicate()
+    refresh, inc_prev = True, 0.0
+    if modified and not fresh and getattr(ctx, "factored", False):
+        refresh = False
+    # q keeps this rank's own and ghost coordinates current (ctx.gather); the whole of x is
+    # gathered only when the solve returns, or for an error message
+    def current() -> np.ndarray:
+        out = q.copy()
+        out[free] = ctx.full(ctx.x)
+        return out
+
+    for it in range(1, max_iter + 1):
+        qg = q = ctx.gather(q)
+        rnorm = ctx.evaluate(qg, lam, refresh)
+        fnorm = ctx.fnorm
+        if not np.isfinite(rnorm):
+            history.append(Iteration(lam, it, float("inf"), rnorm))
+            ctx.factored = False
+            return current(), False
+        if refresh:
+            ctx.ksp.setOperators(ctx.A)
+            try:
+                ctx.ksp.setUp()
+            except PETSc.Error as exc:
+                raise _singular(system, qg) from exc
+            if ctx.null_pivots() > 0:
+                raise _singular(system, qg)
+            ctx.factored = True
+        ctx.r.scale(-1.0)
+        ctx.ksp.solve(ctx.r, dx)
+        reason = ctx.ksp.getConvergedReason()
+        if ctx.ksp.getType() != "preonly" and (reason < 0 or not ctx.solved(dx)):
+            raise _iterative_failure(ctx, reason)
+        if reason < 0 or not ctx.solved(dx):
+            raise _singular(system, current())
+        ctx.x.axpy(1.0, dx)
+        inc = dx.norm() / (atol + rtol * ctx.x.norm())
+        history.append(Iteration(lam, it, float(inc), float(rnorm)))
+        if not np.isfinite(inc):
+            ctx.factored = False
+            return current(), False
+        if inc <= 1.0:
+            if criterion == "increment":
+                return current(), True
+            # the serial test: ‖f(q) − λF‖ ≤ rtol_residual · max(‖λF‖, ‖f‖ at the iteration's start)
+            ref = max(float(np.linalg.norm(lam * system.F_ext[free])), fnorm, 1e-300)
+            q = ctx.gather(q)
+            if ctx.evaluate(q, lam, False) <= rtol_residual * ref:
+                return current(), True
+        refresh = not modified or (not refresh and it > 1 and inc > THETA_MODIFIED * inc_prev)
+        inc_prev = inc
+    ctx.factored = False
+    return current(), False
+
+
+def _iterative_failure(ctx, reason: int) -> ConvergenceError:
+    """An iterative KSP that did not reach its tolerance (the same reason on every rank)."""
+    names = {v: k for k, v in vars(ctx.PETSc.KSP.ConvergedReason).items() if isinstance(v, int)}
+    ksp = ctx.ksp
+    why = names.get(reason, str(reason)) if reason < 0 else f"a residual above {LINEAR_RESIDUAL_TOL:g} of the right-hand side"
+    return ConvergenceError(f"PETSc's iterative linear solve (KSP {ksp.getType()}, PC {ksp.getPC().getType()}) "
+                            f"failed after {ksp.getIterationNumber()} iterations: {why}. Raise -ksp_max_it, loosen -ksp_rtol, "
+                            "or use the default direct solver (MUMPS: no -ksp_type/-pc_type options)")
+
+
+def _singular(system, q: np.ndarray) -> SingularModelError:
+    """The serial runtime's message (it names the free coordinates), computed on every rank when
+    the model is small enough for a serial factorisation on each."""
+    if system.free.size <= SERIAL_MESSAGE_LIMIT:
+        _, K = system.force_and_tangent_data(q)
+        try:
+            system.pattern.factor(K)
+        except SingularModelError as exc:
+            return exc
+    return SingularModelError("PETSc's factorisation of the tangent failed (singular or indefinite): the model "
+                              "may be under-constrained; fix more coordinates or check the mesh")

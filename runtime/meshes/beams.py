@@ -1,0 +1,118 @@
+"""Mesh helpers: beams along a straight line or a circular arc, in 2D and 3D.
+
+Nodes get the exact reference geometry: r on the line/arc and the slope r_x = unit tangent
+(|r'| = 1, so x is the arc length and L the element's arc length); r_xx (C² beams) is the
+reference curvature vector and d (shear beams) the unit tangent.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..system.validate import show
+from ..errors import ModelError
+from ..model.model import ElementSet, Model
+
+
+@dataclass
+class BeamMesh:
+    nodes: list[int]
+    elements: ElementSet
+
+    @property
+    def first(self) -> int:
+        return self.nodes[0]
+
+    @property
+    def last(self) -> int:
+        return self.nodes[-1]
+
+
+def _extra_vectors(model: Model, element, curvature_vector) -> dict:
+    """Reference values of node vectors beyond r and r_x that the element needs, as functions of
+    (r, t): C² beams carry r_xx, the curvature vector κ n of the reference centre line; shear beams
+    carry the cross-section director d, the unit tangent of the stress-free reference."""
+    from ..kernels.element import Element, load_element
+    el = element if isinstance(element, Element) else load_element(element)
+    out = {}
+    for v in sorted({v for nd in el.node_dofs for v in nd} - {"r", "r_x"}):
+        if v == "r_xx":
+            out[v] = lambda r, t: curvature_vector(r)
+        elif v == "d":
+            out[v] = lambda r, t: t
+        else:
+            raise ModelError(f"the beam mesh helpers cannot set the node vector {show(v)} of {el.name}; "
+                             "build the nodes with Model.add_node and the elements with Model.add_elements")
+    return out
+
+
+def element_vectors(element) -> set[str]:
+    from ..kernels.element import Element, load_element
+    el = element if isinstance(element, Element) else load_element(element)
+    return {v for nd in el.node_dofs for v in nd}
+
+
+def _check_n(n: int) -> None:
+    if not isinstance(n, (int, np.integer)) or n < 1:
+        raise ModelError(f"number of elements n = {show(n)} must be a positive integer")
+
+
+def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Sequence[float], **section) -> BeamMesh:
+    """n equal beam elements from ``start`` to ``end``."""
+    _check_n(n)
+    a, b = np.asarray(start, float), np.asarray(end, float)
+    length = float(np.linalg.norm(b - a))
+    if not np.isfinite(length) or length <= 0:
+        raise ModelError(f"beam from {list(a)} to {list(b)} has zero or non-finite length")
+    t = (b - a) / length
+    extra = _extra_vectors(model, element, lambda r: np.zeros(model.m))  # straight: r'' = 0
+    has_rx = "r_x" in element_vectors(element)
+    nodes = []
+    for k in range(n + 1):
+        r = a + (b - a) * k / n
+        vecs = {v: f(r, t) for v, f in extra.items()}
+        if has_rx:
+            vecs["r_x"] = t
+        nodes.append(model.add_node(r=r, **vecs))
+    conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
+    return BeamMesh(nodes, model.add_elements(element, conn, L=length / n, **section))
+
+
+def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius: float, angle0: float,
+                 angle1: float, axis: Sequence[float] = (0.0, 0.0, 1.0), **section) -> BeamMesh:
+    """n equal elements on the circle of ``radius`` about ``center`` from angle0 to angle1 (radians).
+
+    In 3D the circle lies in the plane normal to ``axis``; angle 0 points along the plane's first
+    direction (x projected onto the plane, or y if the axis is along x)."""
+    _check_n(n)
+    if not np.isfinite(radius) or radius <= 0:
+        raise ModelError(f"arc radius {show(radius)} must be > 0")
+    if angle1 == angle0:
+        raise ModelError("arc has zero opening angle")
+    c = np.asarray(center, float)
+    if model.m == 2:
+        e1, e2 = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    else:
+        k = np.asarray(axis, float)
+        k = k / np.linalg.norm(k)
+        ref = np.array([1.0, 0, 0]) if abs(k[0]) < 0.9 else np.array([0, 1.0, 0])
+        e1 = ref - k * (k @ ref)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(k, e1)
+    sgn = 1.0 if angle1 > angle0 else -1.0
+    extra = _extra_vectors(model, element, lambda r: -(r - c) / radius**2)  # r'' of a unit-speed circle
+    has_rx = "r_x" in element_vectors(element)
+    nodes = []
+    for j in range(n + 1):
+        phi = angle0 + (angle1 - angle0) * j / n
+        r = c + radius * (np.cos(phi) * e1 + np.sin(phi) * e2)
+        t = sgn * (-np.sin(phi) * e1 + np.cos(phi) * e2)
+        vecs = {v: f(r, t) for v, f in extra.items()}
+        if has_rx:
+            vecs["r_x"] = t
+        nodes.append(model.add_node(r=r, **vecs))
+    conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
+    L = radius * abs(angle1 - angle0) / n
+    return BeamMesh(nodes, model.add_elements(element, conn, L=L, **section))

@@ -1,0 +1,112 @@
+"""Result types of the solvers: plain data, imported by the drivers and by every engine."""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Iteration:
+    load_factor: float
+    iteration: int
+    increment: float  # ‖Δq‖ / (atol + rtol‖q‖): ≤ 1 means converged
+    residual: float  # ‖R‖ before the update
+
+
+@dataclass
+class StaticResult:
+    q: np.ndarray  # all coordinates
+    load_factor: float
+    converged: bool
+    steps: list[float] = field(default_factory=list)  # converged load factors
+    history: list[Iteration] = field(default_factory=list)
+
+    @property
+    def iterations(self) -> int:
+        return len(self.history)
+
+    def __repr__(self) -> str:  # a summary, not the coordinate vector (Jupyter, the REPL)
+        last = self.history[-1] if self.history else None
+        tail = f", last increment {last.increment:.2g} (≤ 1: converged), residual {last.residual:.2g}" if last else ""
+        return (f"<StaticResult {'converged' if self.converged else 'NOT converged'} at load factor "
+                f"{self.load_factor:g}: {len(self.steps)} load step(s), {self.iterations} Newton iterations, "
+                f"{self.q.size} coordinates{tail}>")
+
+    def plot(self, system, path=None, **kw):
+        """The deformed state: beam centre lines (``plot.deformed_shapes``) or a plate surface
+        (``plot.plate_surface``); a matplotlib figure when ``path`` is None, else the file written."""
+        from ..output import plot
+        return plot.static_result(system, self, path, **kw)
+
+
+@dataclass
+class State:
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
+@dataclass
+class DynamicResult:
+    t: np.ndarray
+    outputs: np.ndarray  # (n_saved, n_outputs): the requested coordinates
+    output_labels: list[str]
+    kinetic: np.ndarray
+    strain: np.ndarray
+    gravity: np.ndarray  # potential of gravity, −q·Q_g
+    final: State
+    steps: int
+    newton_iterations: int
+    factorizations: int
+    step_reductions: int
+    wall_time: float
+
+    @property
+    def total_energy(self) -> np.ndarray:
+        return self.kinetic + self.strain + self.gravity
+
+    def energy_drift(self) -> float:
+        """max |E(t) − E(0)| over the run."""
+        E = self.total_energy
+        return float(np.max(np.abs(E - E[0])))
+
+    def __repr__(self) -> str:  # a summary, not the arrays (Jupyter, the REPL)
+        span = f"t = {self.t[0]:g} … {self.t[-1]:g} s, {self.t.size} saved states" if self.t.size else "no saved states"
+        outs = f"; outputs {', '.join(self.output_labels[:4])}{' …' if len(self.output_labels) > 4 else ''}" \
+            if self.output_labels else ""
+        drift = f"; energy drift {self.energy_drift():.3g} J" if self.t.size else ""
+        return (f"<DynamicResult {span}: {self.steps} steps, {self.newton_iterations} Newton iterations, "
+                f"{self.factorizations} factorizations, {self.step_reductions} step reductions{outs}{drift}; "
+                f"{self.wall_time:.2f} s>")
+
+    def plot(self, path=None, title: str = ""):
+        """The requested outputs and the energies against time (``plot.dynamic_result``); a
+        matplotlib figure when ``path`` is None, else the file written."""
+        from ..output import plot
+        return plot.dynamic_result(self, path, title)
+
+
+class Progress:
+    """A one-line progress bar on stderr with an estimate of the time left."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total, self.enabled, self.last = total, enabled, 0.0
+        self.t0 = time.perf_counter()
+
+    def update(self, t: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last < 0.5 and t < self.total:
+            return
+        self.last = now
+        frac = min(1.0, t / self.total) if self.total > 0 else 1.0
+        bar = "#" * int(30 * frac)
+        eta = (now - self.t0) * (1 - frac) / frac if frac > 0 else float("nan")
+        print(f"\r  t = {t:8.4f} s [{bar:<30}] {100 * frac:5.1f}%  ETA {eta:5.1f} s", end="", file=sys.stderr, flush=True)
+        if frac >= 1.0:
+            print(file=sys.stderr)

@@ -1,0 +1,81 @@
+"""Static equilibrium f(q) = λ F_ext by Newton–Raphson with load stepping.
+
+Convergence is tested on the scaled increment ‖Δq‖ ≤ atol + rtol‖q‖ (the criterion Exudyn calls
+residualMode 1) and the residual ‖R‖ is reported beside it; ``criterion='both'`` also requires
+‖R‖ ≤ rtol_residual · max(‖λF‖, ‖f‖). A failed load step is halved (adaptive stepping) down to
+``min_step``; then a ConvergenceError keeps the last converged state.
+"""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from ..engines.native import engine as native
+from ..system import validate
+from ..errors import ConvergenceError
+from ..engines.python import newton as newton_python
+from .results import Iteration, StaticResult  # noqa: F401  (re-exported: the result types live in results.py)
+from .schemes import THETA_MODIFIED  # noqa: F401
+
+log = logging.getLogger("ancfgen")
+
+def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: float = 1e-10,
+                 max_iter: int = 25, adaptive: bool = True, min_step: float = 1e-4,
+                 criterion: str = "increment", rtol_residual: float = 1e-8,
+                 q_start: np.ndarray | None = None, engine: str = "auto", newton: str = "full") -> StaticResult:
+    """Equilibrium under the model's loads, reached in ``load_steps`` equal load increments.
+
+    Returns the converged state and the Newton history (load factor, iteration, scaled increment,
+    residual). A step that fails is halved while ``adaptive``; below ``min_step`` the solve stops
+    with a ConvergenceError whose ``state`` is the last converged StaticResult.
+
+    ``engine``: 'python' (``newton`` above), 'native' (the same loop in C, runtime/engines/native/engine.py; a
+    banded pattern, or a sparse one with CHOLMOD), 'auto' (native when it can, else Python) or
+    'petsc' (PETSc over MPI: ``mpiexec -n N python script.py``, runtime/engines/petsc/engine.py).
+    ``newton``: 'full' (a factorisation per iteration) or 'modified' (factors kept while the
+    increments contract by THETA_MODIFIED, across load steps too: on large plate models, where the
+    factorisation is most of the cost, one or two per solve instead of one per iteration).
+    """
+    if q_start is not None:
+        q_start = validate.state_vector(system, q_start, "q_start")
+    validate.system_data(system, e0=engine != "petsc")  # the PETSc engine checks its own elements'
+    if load_steps < 1:
+        raise ValueError(f"load_steps = {load_steps} must be ≥ 1")
+    if criterion not in ("increment", "both"):
+        raise ValueError("criterion must be 'increment' or 'both'")
+    if newton not in ("full", "modified"):
+        raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
+    newton_step = newton_python
+    if engine == "petsc":  # distributed over MPI ranks (runtime/engines/petsc/engine.py)
+        from ..engines.petsc.engine import newton_petsc
+        newton_step = newton_petsc
+    elif engine != "python" and native.use_native(system, engine):
+        newton_step = native.newton_native
+    q = (system.q0 if q_start is None else np.asarray(q_start, float)).copy()
+    q[system.fixed_idx] = system.fixed_val
+    result = StaticResult(q.copy(), 0.0, False)
+    lam, step = 0.0, 1.0 / load_steps
+    fresh = True
+    while lam < 1.0 - 1e-14:
+        target = min(1.0, lam + step)
+        q_new, ok = newton_step(system, result.q, target, atol=atol, rtol=rtol, max_iter=max_iter,
+                                criterion=criterion, rtol_residual=rtol_residual, history=result.history,
+                                modified=newton == "modified", fresh=fresh)
+        fresh = False
+        if ok:
+            lam = target
+            result.q, result.load_factor = q_new, lam
+            result.steps.append(lam)
+            continue
+        if not adaptive or step / 2 < min_step:
+            last = result.history[-1] if result.history else None
+            raise ConvergenceError(
+                f"Newton did not converge at load factor {target:.6g} (step {step:.3g}, last scaled increment "
+                f"{last.increment if last else float('nan'):.3g}, residual {last.residual if last else float('nan'):.3g}); "
+                f"the last converged load factor is {lam:.6g} (kept in .state). Try more load steps, "
+                f"a larger max_iter, or check for a snap-through/instability", state=result, history=result.history)
+        step /= 2
+        log.info("load step failed at λ = %.6g; halving the step to %.3g", target, step)
+    result.converged = True
+    return result

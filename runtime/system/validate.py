@@ -1,0 +1,139 @@
+"""Checks at the solver boundary: what users pass in is checked once, here, before any kernel or
+the native engine sees it.
+
+Every array that crosses into C must have the length the system expects, be float64 and
+C-contiguous, and be finite; a wrong-length start vector used to make the native engine read past
+its buffer, and a NaN only showed up later as "residual nan". The solvers (static, dynamic, the
+native engine's entry points) call ``state_vector`` at their very top.
+"""
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..errors import EnergyBalanceWarning, ModelError
+
+__all__ = ["ENERGY_TOL", "coordinate_indices", "energy_balance", "show", "state_vector", "system_data"]
+
+#: A dynamic run warns (EnergyBalanceWarning) when its total energy, including the work of dead
+#: loads, departs from the initial value by more than this fraction of the largest energy of the
+#: run (kinetic, strain or gravity potential). Generalized-α dissipates by design, but a
+#: well-resolved run stays far below 5 %: the README cantilever with ρ∞ = 0.9 drifts 0.1 % at
+#: h = 5 ms and 5 % at h = 0.5 s; the flexible pendulum with ρ∞ = 0.5 loses 76 % at h = 0.5 s.
+ENERGY_TOL = 0.05
+
+_SHOWN = 6  # offending coordinates named in a message before "…"
+
+
+def show(value: Any) -> str:
+    """A value for an error message in plain Python notation: numbers as ``0.5``, arrays as
+    ``[1.0, 2.0]`` (never ``np.float64(0.5)`` or ``array([...])``), long arrays shortened."""
+    if isinstance(value, np.ndarray):
+        if value.size > 8:
+            head = ", ".join(show(v) for v in value.ravel()[:6].tolist())
+            return f"[{head}, …] (shape {tuple(value.shape)})"
+        return repr(value.tolist())
+    if isinstance(value, np.generic):
+        return repr(value.item())
+    if isinstance(value, (list, tuple)):
+        inner = ", ".join(show(v) for v in value[:8]) + (", …" if len(value) > 8 else "")
+        return f"[{inner}]" if isinstance(value, list) else f"({inner}{',' if len(value) == 1 else ''})"
+    text = repr(value)
+    return text if len(text) <= 200 else text[:200] + "…"
+
+
+def _names(system, idx: np.ndarray) -> str:
+    labels = [system.label(int(g)) for g in idx[:_SHOWN]]
+    return ", ".join(labels) + (f" and {idx.size - _SHOWN} more" if idx.size > _SHOWN else "")
+
+
+def state_vector(system, x: Any, name: str) -> np.ndarray:
+    """``x`` as a fresh C-contiguous float64 copy of length ``system.n``, or a ModelError naming
+    what is wrong: its length, its type, or which coordinates (by ``system.label``) are not finite."""
+    try:
+        arr = np.asarray(x)
+    except Exception as exc:  # ragged lists and the like
+        raise ModelError(f"{name} cannot be read as an array of {system.n} numbers: {exc}") from None
+    if arr.dtype.kind not in "fiub":
+        raise ModelError(f"{name} must be real numbers (dtype float64), got dtype {arr.dtype}")
+    if arr.dtype.kind == "b":
+        raise ModelError(f"{name} must be real numbers (dtype float64), got booleans")
+    if arr.ndim != 1 or arr.shape[0] != system.n:
+        raise ModelError(f"{name} has shape {tuple(arr.shape)}, expected ({system.n},): one entry per coordinate "
+                         "of the built system (all coordinates, fixed ones included; start from system.q0)")
+    out = np.array(arr, dtype=np.float64, order="C", copy=True)
+    bad = np.flatnonzero(~np.isfinite(out))
+    if bad.size:
+        raise ModelError(f"{name} is not finite at {bad.size} coordinate(s): {_names(system, bad)} "
+                         f"(value {show(out[bad[0]])} at {system.label(int(bad[0]))})")
+    return out
+
+
+def coordinate_indices(system, idx: Any, name: str) -> list[int]:
+    """Global coordinate indices (e.g. ``integrate(outputs=...)``) as ints in [0, system.n), or a
+    ModelError naming the first bad one."""
+    try:
+        items = list(idx)
+    except TypeError:
+        raise ModelError(f"{name} = {show(idx)} must be a list of coordinate indices "
+                         "(e.g. [system.index(node, 'r', 1)])") from None
+    out = []
+    for k in items:
+        if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)) or not 0 <= k < system.n:
+            raise ModelError(f"{name}: {show(k)} is not a coordinate index in [0, {system.n}); "
+                             "use system.index(node, vector, component)")
+        out.append(int(k))
+    return out
+
+
+def system_data(system, e0: bool = True) -> None:
+    """The built system's element parameters, reference measures and loads are finite (they may have
+    been edited after ``build()``); a ModelError names the element set and entry if not. With
+    ``e0=False`` the reference measures are checked only where already computed (a distributed
+    engine computes and checks its own elements', runtime/engines/petsc/engine.py)."""
+    for k, s in enumerate(system.sets):
+        arrays = [("parameters", s.par)]
+        if e0 or s._e0 is not None:
+            arrays.append(("reference measures e0", s.e0))
+        for what, a in arrays:
+            element_data(k, s, what, a)
+    bad = np.flatnonzero(~np.isfinite(system.F_ext))
+    if bad.size:
+        raise ModelError(f"external loads are not finite at {_names(system, bad)}; check the model's loads")
+
+
+def element_data(k: int, s, what: str, a: np.ndarray, first: int = 0) -> None:
+    """A ModelError naming the first non-finite entry of set k's per-element array ``a`` (its
+    elements numbered from ``first``), if any."""
+    bad = np.argwhere(~np.isfinite(a))
+    if bad.size:
+        e, j = (int(v) for v in bad[0][:2]) if a.ndim == 2 else (int(bad[0][0]), 0)
+        col = f" {s.el.params[j]}" if what == "parameters" and j < len(s.el.params) else ""
+        raise ModelError(f"element set {k} ({s.el.name}): {what}{col} of element {first + e} is "
+                         f"{show(a[e, j] if a.ndim == 2 else a[e])}, not finite; rebuild the model")
+
+
+def energy_balance(system, result, q0: np.ndarray | None, h: float, tol: float = ENERGY_TOL) -> None:
+    """Warn (EnergyBalanceWarning) when a finished dynamic run violates the energy balance by more
+    than ``tol`` of its largest energy; a sign of a far too large step, which Newton may still
+    'converge' (``newton='full'`` with h = 0.5 on the README beam)."""
+    E = result.total_energy
+    if E.size < 2:
+        return
+    scale = max(float(np.max(np.abs(a))) for a in (result.kinetic, result.strain, result.gravity))
+    other = system.F_ext - system.Q_gravity  # dead loads whose potential the run does not record
+    if np.any(other != 0.0):
+        start = (system.q0 if q0 is None else q0).copy()
+        start[system.fixed_idx] = system.fixed_val
+        work = float((result.final.q - start) @ other)
+        drift, scale = abs(float(E[-1] - E[0]) - work), max(scale, abs(work))
+    else:
+        drift = float(np.max(np.abs(E - E[0])))
+    if scale > 0.0 and drift > tol * scale:
+        warnings.warn(EnergyBalanceWarning(
+            f"the energy balance is violated by {drift:.3g} J, {100 * drift / scale:.3g} % of the run's largest energy "
+            f"{scale:.3g} J (tolerance {100 * tol:g} %, checks.ENERGY_TOL): the time step h = {h:.3g} is probably too "
+            "large for the motion; reduce h (and compare), or use rho_inf closer to 1 for less numerical damping"),
+            stacklevel=3)
