@@ -1,4 +1,5 @@
-"""Why integrate(engine="petsc") does not use PETSc's TS alpha2 (runtime/engines/petsc/dynamic.py).
+"""Why integrate(engine="petsc") does not use PETSc's TS alpha2 (it runs the
+runtime's own generalized-α loop, runtime/solvers/dynamic.py, on PETSc's vectors and KSP).
 
     python benchmarks/petsc_alpha2_check.py
 

@@ -21,7 +21,7 @@ MOVED = {
     "static": "solvers.static", "dynamic": "solvers.dynamic", "schemes": "solvers.schemes",
     "eigen": "solvers.eigen", "results": "solvers.results",
     "reference": "engines.python", "native": "engines.native.engine",
-    "petsc_engine": "engines.petsc.engine", "petsc_dynamic": "engines.petsc.dynamic",
+    "petsc_engine": "engines.petsc.engine", "petsc_dynamic": "engines.petsc.engine",
     "petsc_eigen": "engines.petsc.eigen",
     "post": "output.sampling", "plot": "output.plot", "vtk": "output.vtk",
 }

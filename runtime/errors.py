@@ -20,7 +20,7 @@ class OutputError(AncfgenError):
 
 
 class EnergyBalanceWarning(UserWarning):
-    """A dynamic run's energy balance is violated by more than ``dynamic.ENERGY_TOL`` (time step too large?)."""
+    """A dynamic run's energy balance is violated by more than ``system.validate.ENERGY_TOL`` (time step too large?)."""
 
 
 class KernelArgumentError(AncfgenError, ValueError):

@@ -36,10 +36,13 @@ ELSEWHERE = {
     'pip install numpy "cython<3" setuptools wheel': (".ci/run", 'numpy "cython<3" setuptools wheel'),
     "mpiexec -n 2 python my_model.py": ("tests/test_petsc.py", '[MPIEXEC, "-n", str(ranks), sys.executable'),
     "apt-get install petsc-dev slepc-dev pkg-config": (".ci/run", "petsc-dev slepc-dev pkg-config"),
-    'PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc) pip install '
-    '--no-build-isolation ".[mpi]"':
-        (".ci/run", 'PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc) \\\n'
-                    '        pip install -q -c .ci/constraints.txt --no-build-isolation ".[mpi]"'),
+    "export PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc)":
+        (".ci/run", "export PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc)"),
+    # petsc4py before slepc4py (its setup.py imports petsc4py); CI runs both with pip's cache off
+    "pip install --no-build-isolation petsc4py==3.18.5 mpi4py":
+        (".ci/run", 'PIP_NO_CACHE_DIR=1 pip install -q -c .ci/constraints.txt --no-build-isolation "petsc4py==3.18.5" mpi4py'),
+    'pip install --no-build-isolation ".[mpi]"':
+        (".ci/run", 'PIP_NO_CACHE_DIR=1 pip install -q -c .ci/constraints.txt --no-build-isolation ".[mpi]"'),
     "mpiexec -n 2 python docs/examples/parallel_plate.py":
         ("tests/test_petsc.py", '"docs" / "examples" / "parallel_plate.py"'),
     "sbatch docs/parallel.sbatch my_model.py": ("tests/test_docs.py", '["bash", "-n", str(ROOT / "docs" / "parallel.sbatch")]'),

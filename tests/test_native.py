@@ -86,11 +86,11 @@ def test_full_modified_and_contraction_policy_agree_to_the_tolerance():
         integrate(s, 0.01, 1e-3, refresh="contraction", engine="python")
 
 
-def test_chunked_run_and_csv_equal_the_single_call(tmp_path):
+def test_chunked_run_and_csv_equal_the_single_call(tmp_path, monkeypatch):
     s, out = pendulum(4)
     ref = integrate(s, 0.05, 1e-3, outputs=out, engine="native", save_every=3)
-    chunked = native.integrate_native(s, 0.05, 1e-3, outputs=out, save_every=3, chunk_steps=7,
-                                      output_file=tmp_path / "n.csv")
+    monkeypatch.setattr(native.NativeEngine, "chunk_steps", 7)
+    chunked = integrate(s, 0.05, 1e-3, outputs=out, engine="native", save_every=3, output_file=tmp_path / "n.csv")
     integrate(s, 0.05, 1e-3, outputs=out, engine="python", save_every=3, output_file=tmp_path / "p.csv")
     assert np.array_equal(chunked.final.q, ref.final.q) and np.array_equal(chunked.outputs, ref.outputs)
     assert np.array_equal(chunked.kinetic, ref.kinetic) and chunked.steps == ref.steps == 50
@@ -166,7 +166,7 @@ def test_singular_labels_are_global_coordinates():
     s = m.build()
     with pytest.raises(SingularModelError) as info:
         solve_static(s, engine="native")
-    ctx = s.__dict__["_ancfgen_native"]
+    ctx = s.engines["native"].ctx
     bad = [int(ctx.S.bad[i]) for i in range(min(ctx.S.n_bad, 8))]
     for j in bad:
         assert s.label(ctx.bandg[j]) in str(info.value)
@@ -216,7 +216,7 @@ def test_non_banded_pattern_falls_back_to_python_without_cholmod(monkeypatch):
     with pytest.raises(ValueError, match="banded"):
         solve_static(s, engine="native")
     r = solve_static(s, engine="auto")
-    assert r.converged and "_ancfgen_native" not in s.__dict__
+    assert r.converged and "native" not in s.engines
 
 
 def test_non_banded_pattern_runs_native_with_cholmod(monkeypatch):
@@ -230,5 +230,5 @@ def test_non_banded_pattern_runs_native_with_cholmod(monkeypatch):
     assert not s.pattern.banded and s.pattern.solver == "cholmod"
     assert native.use_native(s, "auto")
     r = solve_static(s, engine="auto")
-    assert "_ancfgen_native" in s.__dict__
+    assert "native" in s.engines
     assert rel(r.q, ref.q) < 1e-12

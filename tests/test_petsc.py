@@ -281,7 +281,7 @@ def test_petsc_errors_are_the_serial_ones_on_every_rank(tmp_path, ranks):
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("name", ["pendulum", "pendulum_full", "pendulum_reduced"])
 def test_petsc_dynamics_reproduce_the_serial_runtime(tmp_path, name, ranks):
-    """The generalized-α loop on SNES (runtime/engines/petsc/dynamic.py) against the Python engine's loop
+    """The shared generalized-α loop on PETSc (runtime/engines/petsc/engine.py) against the Python engine's loop
     (runtime/engines/python.py: a band LDLᵀ, its own assembly): outputs, energies and final state to 1e-9
     relative, and modified Newton's Jacobian lagging refreshes exactly where the serial rule does."""
     from ancfgen.runtime.dynamic import integrate

@@ -210,11 +210,9 @@ def test_native_statics_continue_past_an_indefinite_tangent():
     s = m.build()
     assert s.pattern.solver == "cholmod"
     ref = solve_static(s, engine="python")
-    hist = []
-    from ancfgen.runtime import native
-    q, ok = native.newton_native(s, s.q0, 1.0, atol=1e-10, rtol=1e-10, max_iter=25, criterion="increment",
-                                 rtol_residual=1e-8, history=hist)
-    assert ok
+    r = solve_static(s, engine="native")  # CHOLMOD refuses the tangent: the pivoted LU continues
+    q = r.q
+    assert r.converged
     np.testing.assert_allclose(q, ref.q, rtol=1e-10, atol=1e-14)
     # the state is compressed and flat, and its tangent is not positive definite
     assert np.all(np.abs(q[2::3] - s.q0[2::3]) < 1e-12)

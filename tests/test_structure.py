@@ -83,9 +83,10 @@ def test_the_finder_sees_a_cycle():  # the test above can fail: a made-up graph 
 
 
 def test_sub_packages_are_layered():
-    """Bottom to top: errors, kernels, linalg, system, model, meshes, engines, solvers, output;
-    a sub-package imports only from those below it (the solvers' result types excepted, below)."""
-    order = ["errors", "kernels", "linalg", "system", "model", "meshes", "engines", "solvers", "output"]
+    """Bottom to top: errors, kernels, linalg, system, model, meshes, engines, output, solvers; a
+    sub-package imports only from those below it (so the engines never reach into the solvers'
+    loops, and the linear algebra knows nothing of models)."""
+    order = ["errors", "kernels", "linalg", "system", "model", "meshes", "engines", "output", "solvers"]
     rank = {k: i for i, k in enumerate(order)}
     bad = []
     for u, vs in _graph().items():
@@ -94,16 +95,9 @@ def test_sub_packages_are_layered():
             continue
         for v in vs:
             lv = _layer(v)
-            if lv in rank and rank[lv] > rank[lu] and not _allowed(u, v):
+            if lv in rank and rank[lv] > rank[lu]:
                 bad.append(f"{u} → {v}")
     assert not bad, bad
-
-
-def _allowed(u: str, v: str) -> bool:
-    # known upward edges, each to be removed by the layering work (docs/architecture.md says why)
-    return (v.endswith(("solvers.results", "solvers.schemes")) and _layer(u) == "engines") \
-        or (v.endswith("system.diagnose") and _layer(u) == "linalg") \
-        or (_layer(u) == "solvers" and _layer(v) == "output")
 
 
 def test_runtime_never_imports_sympy():

@@ -18,7 +18,6 @@ from scipy.linalg import lapack
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 from scipy.sparse.linalg import splu
 
-from ..system import diagnose
 from . import cholmod
 from ..errors import SingularModelError
 
@@ -184,13 +183,16 @@ class Pattern:
     sort of their keys).
     """
 
-    def __init__(self, n: int, red_maps: list[np.ndarray], labels: Callable[[int], str], m: int | None = None):
+    def __init__(self, n: int, red_maps: list[np.ndarray], labels: Callable[[int], str], m: int | None = None,
+                 diagnosis: Callable[[], str] | None = None):
         """``red_maps[s]``: reduced index (−1 for fixed) of each local coordinate of set s's elements.
         With ``m``, coordinates come in nodal vectors of m consecutive reduced numbers (global
         numbering node by node, vector by vector), which lets the pattern be found on the vector
         graph, m² times smaller; without it (or when that does not hold), entry by entry."""
         self.n = n
         self.labels = labels
+        # what a singular-matrix message appends: the model's free motion (the system above says it)
+        self.diagnosis = diagnosis or (lambda: "")
         self._cholmod = None
         blocks = _VectorBlocks.of(n, red_maps, m) if m else None
         bw, perm = (blocks.bandwidth() if blocks is not None else (None, None))
@@ -363,7 +365,7 @@ class Factorization:
             raise SingularModelError(
                 f"the model is under-constrained: the tangent is singular, with zero pivots at {len(cols)}"
                 f"{'+' if bad.size > 8 else ''} free coordinate(s) {names}. Fix or connect these coordinates "
-                "(a rigid-body motion or an unloaded mechanism is free)" + diagnose.suffix(self.p))
+                "(a rigid-body motion or an unloaded mechanism is free)" + self.p.diagnosis())
 
     def solve(self, b: np.ndarray) -> np.ndarray:
         p = self.p

@@ -9,24 +9,31 @@ v_{n+1} = v_n + h[(1 − γ) a_n + γ a_{n+1}]. ``scheme='newmark'`` sets α_m =
 the trapezoidal rule). The iteration matrix is (1 − α_m)/(βh²) M + (1 − α_f) K.
 
 Newton: 'full' refactors every iteration; 'modified' keeps the factorisation across iterations
-and steps and refreshes it when convergence slows. A step whose Newton fails is retried with
-h/2 (down to ``min_step``); then a ConvergenceError keeps the last good state.
+and steps and refreshes it when convergence slows (runtime/solvers/newton.py). A step whose
+Newton fails is retried with h/2 (down to ``min_step``); then a ConvergenceError keeps the last
+good state. This loop runs on every engine's primitives; the native engine runs the same loop
+in C (its fast path, with two more refresh rules).
 """
 from __future__ import annotations
 
 import logging
+import time
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from ..engines.base import select
+from ..errors import ConvergenceError
+from ..output.progress import Progress
+from ..output.recorder import Recorder
 from ..system import validate
-from ..engines.native import engine as native
-from ..engines import python as reference
+from .newton import FromIteration, Tolerances, newton as newton_solve
 from .results import DynamicResult, State  # noqa: F401  (re-exported: the result types live in results.py)
 from .schemes import generalized_alpha, scheme_parameters  # noqa: F401
 
 log = logging.getLogger("ancfgen")
+REFRESH_RULES = ("reference", "contraction", "corotated")
 
 
 def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: str = "generalized-alpha",
@@ -40,49 +47,159 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     are always recorded. ``output_file``: a CSV written as the run goes (an interrupted run keeps
     its rows). Convergence: ‖Δq‖ ≤ atol + rtol‖q‖ on the free coordinates.
 
-    ``engine``: 'python' (the readable loop of runtime/engines/python.py), 'native' (the same loop in C,
-    runtime/engines/native/engine.py: a banded pattern, or a sparse one with CHOLMOD), 'auto' (native when it
-    can, else Python) or 'petsc' (each step a distributed SNES Newton solve under ``mpiexec -n N``,
-    runtime/engines/petsc/dynamic.py: the same scheme, step control and errors; the result on every rank).
-    ``refresh`` (native only): the modified-Newton refresh policy, 'reference' (the rule below),
-    'contraction' (keep the matrix across steps, refresh it when ‖Δq_k‖/‖Δq_k−1‖ exceeds
-    native.THETA_MAX, see runtime/engines/native/c/loops.c) or 'corotated' (the rule below, with the stale iteration
+    ``engine``: 'python' (numpy/scipy primitives), 'native' (C primitives, and this loop in C:
+    a banded pattern, or a sparse one with CHOLMOD), 'auto' (native when it can, else Python) or
+    'petsc' (the same loop with distributed vectors and matrices under ``mpiexec -n N``,
+    runtime/engines/petsc/engine.py; the result on every rank).
+    ``refresh``: the modified-Newton refresh rule, 'reference' (runtime/solvers/newton.py:
+    FromIteration), or, in the native engine's C loop only, 'contraction' (keep the matrix across
+    steps, refresh it when ‖Δq_k‖/‖Δq_k−1‖ exceeds THETA_MAX, see
+    runtime/engines/native/c/loops.c) or 'corotated' (the reference rule, with the stale iteration
     matrix applied in each node's frame rotated since the factorisation, from r_x in the plane and
     from a slope pair in space ((r_x, r_y), or (r_y, r_z) for a beam node without r_x; r_x alone
-    for a cable), see runtime/engines/native/c/loops.c;
-    the cost per step stays flat in n on short elements, where the other rules refactorise more
-    and more often). Default (None): 'corotated' for modified Newton with ``engine='auto'``
-    when the native engine runs, else 'reference' (so ``engine='native'`` runs the
-    Python engine's rule).
+    for a cable); the cost per step stays flat in n on short elements, where the other rules
+    refactorise more and more often). Default (None): 'corotated' for modified Newton with
+    ``engine='auto'`` when the native engine runs, else 'reference' (so ``engine='native'`` runs
+    the shared loop's rule).
 
-    A run whose energy balance is violated by more than ``validate.ENERGY_TOL`` of its largest energy
-    ends with an EnergyBalanceWarning (the step is probably too large, even if Newton converged).
+    A run whose energy balance is violated by more than ``validate.ENERGY_TOL`` of its largest
+    energy ends with an EnergyBalanceWarning (the step is probably too large, even if Newton
+    converged).
     """
     outputs = validate.coordinate_indices(system, outputs, "outputs")
     q0 = None if q0 is None else validate.state_vector(system, q0, "q0")
     v0 = None if v0 is None else validate.state_vector(system, v0, "v0")
     validate.system_data(system, e0=engine != "petsc")  # the PETSc engine checks its own elements'
-    if refresh is None:
-        refresh = "reference"
-        auto_corot = engine == "auto" and newton == "modified"
-    else:
-        auto_corot = False
-    if engine == "petsc":  # distributed over MPI ranks (runtime/engines/petsc/dynamic.py)
-        if refresh not in (None, "reference"):
-            raise ValueError(f"refresh {refresh!r}: the PETSc engine has only the 'reference' policy")
-        from ..engines.petsc.dynamic import integrate_petsc
-        res = integrate_petsc(system, t_end, h, rho_inf=rho_inf, scheme=scheme, newton=newton, atol=atol,
-                              rtol=rtol, max_iter=max_iter, min_step=min_step, outputs=outputs,
-                              save_every=save_every, v0=v0, q0=q0, output_file=output_file, progress=progress)
-    elif engine != "python" and native.use_native(system, engine):
-        res = native.integrate_native(system, t_end, h, rho_inf=rho_inf, scheme=scheme, newton=newton, atol=atol,
-                                      rtol=rtol, max_iter=max_iter, min_step=min_step, outputs=outputs,
-                                      save_every=save_every, v0=v0, q0=q0, output_file=output_file,
-                                      progress=progress, refresh="corotated" if auto_corot else refresh)
-    else:
-        res = reference.integrate(system, t_end, h, rho_inf=rho_inf, scheme=scheme, newton=newton, atol=atol,
-                                  rtol=rtol, max_iter=max_iter, min_step=min_step, outputs=outputs,
-                                  save_every=save_every, v0=v0, q0=q0, output_file=output_file,
-                                  progress=progress, refresh=refresh)
+    params = scheme_parameters(t_end, h, scheme, rho_inf, newton)
+    if refresh is not None and refresh not in REFRESH_RULES:
+        raise ValueError(f"refresh {refresh!r}: use {', '.join(map(repr, REFRESH_RULES))}")
+    if isinstance(save_every, bool) or int(save_every) != save_every or save_every < 1:
+        raise ValueError(f"save_every = {save_every!r} must be an integer ≥ 1")
+    run = _Run(system, t_end, h, params, newton == "full", Tolerances(atol, rtol, max_iter),
+               h / 64 if min_step is None else min_step, outputs, int(save_every))
+    with select(system, engine, {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set())).lease() as eng:
+        if refresh is None:
+            auto_corot = engine == "auto" and newton == "modified" and "refresh:corotated" in eng.features
+            refresh = "corotated" if auto_corot else "reference"
+        progress = (t_end / h > 20000) if progress is None else progress
+        run.bar = Progress(t_end, progress and eng.on_root())
+        run.rec = Recorder([system.label(i) for i in outputs], output_file, write=eng.on_root())
+        q = (system.q0 if q0 is None else q0).copy()
+        q[system.fixed_idx] = system.fixed_val
+        v = np.zeros(system.n) if v0 is None else v0.copy()
+        v[system.fixed_idx] = 0.0
+        try:
+            if "dynamic" in eng.fast_paths and eng.use_fast_paths:
+                res = run.fast(eng, q, v, refresh, chunked=output_file is not None or bool(progress))
+            else:
+                if refresh != "reference":
+                    raise ValueError(f"refresh {refresh!r}: the shared loop has only the 'reference' rule "
+                                     f"(the native engine's fast path has the others)")
+                res = run.shared(eng, q, v)
+        finally:
+            run.rec.close()
     validate.energy_balance(system, res, q0, h)
     return res
+
+
+class _Run:
+    """One integration: its settings, recorder and counters, and the two ways to run it."""
+
+    def __init__(self, system, t_end, h, params, full, tol, min_step, outputs, save_every):
+        self.system, self.t_end, self.h, self.params = system, t_end, h, params
+        self.full, self.tol, self.min_step = full, tol, min_step
+        self.outputs, self.save_every = outputs, save_every
+        self.bar: Progress | None = None
+        self.rec: Recorder | None = None
+
+    def error(self, t: float, hs: float, state: State, why: str = "", step: int | None = None) -> ConvergenceError:
+        where = f"time step {step + 1}, t = {t:.6g} → {t + hs:.6g}," if step is not None else \
+            f"time step t = {t:.6g} → {t + hs:.6g}"
+        return ConvergenceError(
+            f"{where} did not converge even at h = {hs:.3g} (min_step {self.min_step:.3g}){why}; the last good "
+            f"state at t = {t:.6g} is kept in .state. Try a smaller h, full Newton, or more damping (smaller rho_inf)",
+            state=state)
+
+    def result(self, state: State, steps, iters, facts, reductions, wall0) -> DynamicResult:
+        t, o, T, U, V = self.rec.arrays()
+        return DynamicResult(t, o, self.rec.labels, T, U, V, state, steps, iters, facts, reductions,
+                             time.perf_counter() - wall0)
+
+    # ------------------------------------------------------------------ the shared loop
+    def shared(self, eng, q: np.ndarray, v: np.ndarray) -> DynamicResult:
+        am, af, gamma, beta = self.params
+        t_end, h, tol = self.t_end, self.h, self.tol
+        x, vx = eng.vector(q), eng.vector(v)
+        F = eng.external()
+        f = eng.forces(x, False)
+        a = eng.solve_mass(F - f)  # consistent initial acceleration: M a0 = F − f(q0)
+        wall0 = time.perf_counter()
+        self.record(eng, 0.0, x, vx)
+        t, step_no, iters, facts, reductions = 0.0, 0, 0, 0, 0
+        eng.factors_for = None
+        hh = h
+        while t < t_end - 1e-12 * t_end:
+            hs = min(hh, t_end - t)
+            ib, ca = 1.0 / (beta * hs * hs), (0.5 - beta) / beta
+            c_m = (1 - am) * ib
+            xn, vn, an, fn = x, vx, a, f
+            pn = xn + hs * vn  # a(x) = (x − q_n − h v_n)/(β h²) − (½ − β)/β a_n
+            rc = af * fn - F
+
+            def residual(xk, tangent):
+                # R = M[(1 − α_m) a_k + α_m a_n] + (1 − α_f) f_k + α_f f_n − F (predictor x_k = q_n)
+                ak = (xk - pn) * ib - ca * an
+                fk = eng.forces(xk, tangent, 1 - af, c_m)
+                return eng.mass_times((1 - am) * ak + am * an) + (1 - af) * fk + rc, fk
+
+            out = newton_solve(eng, xn, residual, FromIteration(self.full, hs), tol, singular_fails_step=True)
+            iters += out.iterations
+            facts += out.factorizations
+            if not out.converged:
+                eng.factors_for = None
+                if hs / 2 < self.min_step:
+                    raise self.error(t, hs, State(t, eng.full(xn), eng.full(vn, False), eng.full(an, False)))
+                hh = hs / 2
+                reductions += 1
+                log.info("Newton failed at t = %.6g; reducing the step to %.3g", t, hh)
+                continue
+            x = out.x
+            a = (x - pn) * ib - ca * an
+            vx = vn + hs * ((1 - gamma) * an + gamma * a)
+            f = eng.forces(x, False)
+            t += hs
+            step_no += 1
+            if hh < h:  # grow back towards the requested step after a reduction
+                hh = min(h, 2 * hh)
+            if step_no % self.save_every == 0 or t >= t_end - 1e-12 * t_end:
+                self.record(eng, t, x, vx)
+            self.bar.update(t)
+        state = State(t, eng.full(x), eng.full(vx, False), eng.full(a, False))
+        return self.result(state, step_no, iters, facts, reductions, wall0)
+
+    def record(self, eng, t: float, x, v) -> None:
+        T = 0.5 * eng.dot(v, eng.mass_times(v))
+        self.rec.add(t, eng.values(x, self.outputs), T, eng.strain_energy(x), eng.gravity_potential(x))
+
+    # ------------------------------------------------------------------ the native engine's C loop
+    def fast(self, eng, q: np.ndarray, v: np.ndarray, refresh: str, chunked: bool) -> DynamicResult:
+        wall0 = time.perf_counter()
+
+        def reductions(k: int, t: float) -> None:
+            log.info("Newton failed %d time(s) up to t = %.6g; the step was reduced", k, t)
+
+        out = eng.run_dynamic(q, v, t_end=self.t_end, h=self.h, min_step=self.min_step, params=self.params,
+                              atol=self.tol.atol, rtol=self.tol.rtol, max_iter=self.tol.max_iter, full=self.full,
+                              save_every=self.save_every, outputs=self.outputs, refresh=refresh,
+                              record=self.rec.add, progress=self.bar.update, log_reductions=reductions,
+                              chunked=chunked)
+        a = out["a"]
+        status = out.get("status")
+        if status == "initial":
+            raise ConvergenceError("the initial acceleration is not finite (check the model's loads and state)",
+                                   state=State(0.0, q.copy(), v.copy(), a.copy()))
+        if status in ("noconv", "nonfinite"):
+            why = " (non-finite values in the Newton iteration)" if status == "nonfinite" else ""
+            raise self.error(out["t"], out["h"], State(out["t"], q.copy(), v.copy(), a.copy()), why, out["steps"])
+        return self.result(State(out["t"], q, v, a), out["steps"], out["iters"], out["facts"], out["reductions"],
+                           wall0)

@@ -26,6 +26,7 @@ from scipy.linalg import lapack
 import scipy.sparse.linalg as spla
 
 from ..system import validate
+from ..engines.base import select
 from ..errors import SingularModelError
 
 DENSE_LIMIT = 600
@@ -281,8 +282,8 @@ def natural_frequencies(system, n_modes: int = 6, q: np.ndarray | None = None, *
     ``engine``: 'auto' (the paths above) or 'petsc' (SLEPc's shift-and-invert Krylov–Schur about
     ``sigma`` on the matrices distributed over MPI ranks, runtime/engines/petsc/eigen.py; ``refine`` as on
     the sparse path; ``dense`` and ``blocks`` do not apply)."""
-    if engine not in ("auto", "petsc"):
-        raise ValueError(f"engine {engine!r}: use 'auto' or 'petsc'")
+    if engine not in ("auto", "python", "petsc"):
+        raise ValueError(f"engine {engine!r}: use 'auto' (or 'python': the serial paths) or 'petsc'")
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)) or n_modes < 1:
         raise ValueError(f"n_modes = {n_modes!r}: ask for at least one mode (an integer ≥ 1)")
     q = None if q is None else validate.state_vector(system, q, "q")
@@ -291,7 +292,7 @@ def natural_frequencies(system, n_modes: int = 6, q: np.ndarray | None = None, *
     n = system.free.size
     if n == 0:
         raise SingularModelError("every coordinate is fixed: there are no free coordinates to vibrate")
-    if engine == "petsc":
+    if select(system, engine, {"eigen"}).name == "petsc":
         from ..engines.petsc.eigen import natural_frequencies_petsc
         omega, shapes = natural_frequencies_petsc(system, min(n_modes, n), q, sigma=sigma,
                                                   refine=True if refine is None else refine,

@@ -1,4 +1,4 @@
-"""Scheme parameters shared by both engines (runtime/engines/python.py and runtime/engines/native/engine.py)."""
+"""Scheme parameters of the time loop (runtime/solvers/dynamic.py and the native engine's C loop)."""
 from __future__ import annotations
 
 import numpy as np

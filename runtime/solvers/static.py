@@ -4,6 +4,9 @@ Convergence is tested on the scaled increment ‖Δq‖ ≤ atol + rtol‖q‖ (
 residualMode 1) and the residual ‖R‖ is reported beside it; ``criterion='both'`` also requires
 ‖R‖ ≤ rtol_residual · max(‖λF‖, ‖f‖). A failed load step is halved (adaptive stepping) down to
 ``min_step``; then a ConvergenceError keeps the last converged state.
+
+The loops are this module's and runtime/solvers/newton.py's, on any engine's primitives
+(runtime/engines/base.py); the native engine runs the Newton loop of a load step in C when it can.
 """
 from __future__ import annotations
 
@@ -11,14 +14,15 @@ import logging
 
 import numpy as np
 
-from ..engines.native import engine as native
-from ..system import validate
+from ..engines.base import select
 from ..errors import ConvergenceError
-from ..engines.python import newton as newton_python
+from ..system import validate
+from .newton import Contraction, Tolerances, newton
 from .results import Iteration, StaticResult  # noqa: F401  (re-exported: the result types live in results.py)
 from .schemes import THETA_MODIFIED  # noqa: F401
 
 log = logging.getLogger("ancfgen")
+
 
 def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: float = 1e-10,
                  max_iter: int = 25, adaptive: bool = True, min_step: float = 1e-4,
@@ -30,8 +34,8 @@ def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: floa
     residual). A step that fails is halved while ``adaptive``; below ``min_step`` the solve stops
     with a ConvergenceError whose ``state`` is the last converged StaticResult.
 
-    ``engine``: 'python' (``newton`` above), 'native' (the same loop in C, runtime/engines/native/engine.py; a
-    banded pattern, or a sparse one with CHOLMOD), 'auto' (native when it can, else Python) or
+    ``engine``: 'python' (numpy/scipy primitives), 'native' (C primitives, and the Newton loop in
+    C: a banded pattern, or a sparse one with CHOLMOD), 'auto' (native when it can, else Python) or
     'petsc' (PETSc over MPI: ``mpiexec -n N python script.py``, runtime/engines/petsc/engine.py).
     ``newton``: 'full' (a factorisation per iteration) or 'modified' (factors kept while the
     increments contract by THETA_MODIFIED, across load steps too: on large plate models, where the
@@ -46,36 +50,65 @@ def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: floa
         raise ValueError("criterion must be 'increment' or 'both'")
     if newton not in ("full", "modified"):
         raise ValueError(f"newton {newton!r}: use 'full' or 'modified'")
-    newton_step = newton_python
-    if engine == "petsc":  # distributed over MPI ranks (runtime/engines/petsc/engine.py)
-        from ..engines.petsc.engine import newton_petsc
-        newton_step = newton_petsc
-    elif engine != "python" and native.use_native(system, engine):
-        newton_step = native.newton_native
+    tol = Tolerances(atol, rtol, max_iter, criterion, rtol_residual)
+    rule = Contraction(newton == "modified")
     q = (system.q0 if q_start is None else np.asarray(q_start, float)).copy()
     q[system.fixed_idx] = system.fixed_val
     result = StaticResult(q.copy(), 0.0, False)
-    lam, step = 0.0, 1.0 / load_steps
-    fresh = True
-    while lam < 1.0 - 1e-14:
-        target = min(1.0, lam + step)
-        q_new, ok = newton_step(system, result.q, target, atol=atol, rtol=rtol, max_iter=max_iter,
-                                criterion=criterion, rtol_residual=rtol_residual, history=result.history,
-                                modified=newton == "modified", fresh=fresh)
-        fresh = False
-        if ok:
-            lam = target
-            result.q, result.load_factor = q_new, lam
-            result.steps.append(lam)
-            continue
-        if not adaptive or step / 2 < min_step:
-            last = result.history[-1] if result.history else None
-            raise ConvergenceError(
-                f"Newton did not converge at load factor {target:.6g} (step {step:.3g}, last scaled increment "
-                f"{last.increment if last else float('nan'):.3g}, residual {last.residual if last else float('nan'):.3g}); "
-                f"the last converged load factor is {lam:.6g} (kept in .state). Try more load steps, "
-                f"a larger max_iter, or check for a snap-through/instability", state=result, history=result.history)
-        step /= 2
-        log.info("load step failed at λ = %.6g; halving the step to %.3g", target, step)
+    with select(system, engine, {"static"}).lease() as eng:
+        lam, step = 0.0, 1.0 / load_steps
+        fresh = True  # the first load step does not reuse factors of an earlier solve
+        while lam < 1.0 - 1e-14:
+            target = min(1.0, lam + step)
+            q_new, ok = _load_step(eng, result.q, target, tol, rule, result.history, fresh)
+            fresh = False
+            if ok:
+                lam = target
+                result.q, result.load_factor = q_new, lam
+                result.steps.append(lam)
+                continue
+            if not adaptive or step / 2 < min_step:
+                last = result.history[-1] if result.history else None
+                raise ConvergenceError(
+                    f"Newton did not converge at load factor {target:.6g} (step {step:.3g}, last scaled increment "
+                    f"{last.increment if last else float('nan'):.3g}, residual {last.residual if last else float('nan'):.3g}); "
+                    f"the last converged load factor is {lam:.6g} (kept in .state). Try more load steps, "
+                    f"a larger max_iter, or check for a snap-through/instability", state=result, history=result.history)
+            step /= 2
+            log.info("load step failed at λ = %.6g; halving the step to %.3g", target, step)
     result.converged = True
     return result
+
+
+def _load_step(eng, q: np.ndarray, lam: float, tol: Tolerances, rule: Contraction,
+               history: list, fresh: bool) -> tuple[np.ndarray, bool]:
+    """Newton at load factor λ from q (all coordinates): the engine's C loop where it has one
+    (``fast_paths``), else (or where the C loop hands over) the shared loop over its primitives."""
+    done = 0
+    if fresh:
+        eng.factors_for = None
+    if "static" in eng.fast_paths and eng.use_fast_paths:
+        q = q.copy()
+        status, inc, res = eng.static_newton(q, lam, atol=tol.atol, rtol=tol.rtol, max_iter=tol.max_iter,
+                                             criterion=tol.criterion, rtol_residual=tol.rtol_residual,
+                                             theta=rule.theta if rule.modified else 0.0,
+                                             keep=rule.modified and not fresh)
+        history.extend(Iteration(lam, i + 1, inc[i], res[i]) for i in range(len(inc)))
+        if status != "fallback":
+            return q, status == "ok"
+        done = len(inc)  # CHOLMOD refused the tangent: the shared loop over the pivoted LU continues
+        eng.factors_for = None
+    F = eng.external()
+    lamF = lam * F
+
+    def residual(x, tangent):
+        f = eng.forces(x, tangent)
+        return f - lamF, f
+
+    def record(it, inc, rnorm):
+        history.append(Iteration(lam, done + it, inc, rnorm))
+
+    out = newton(eng, eng.vector(q), residual, rule,
+                 Tolerances(tol.atol, tol.rtol, tol.max_iter - done, tol.criterion, tol.rtol_residual),
+                 on_iteration=record, residual_scale=lambda f: max(eng.norm(lamF), eng.norm(f)))
+    return eng.full(out.x), out.converged

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import ModelError
 from ..linalg.linsolve import Pattern
+from . import diagnose
 
 if TYPE_CHECKING:  # the model is above the system: no import at run time
     from ..model.model import Model
@@ -139,6 +140,9 @@ class System:
 
     def __init__(self, model: Model):
         self.model = model
+        # engine name → the engine's state for this system (factors, buffers, PETSc objects):
+        # runtime/engines/base.py makes them on first use
+        self.engines: dict[str, object] = {}
         m = model.m
         # 1. slots (node, vector, component) → coordinate, with joints identified (union–find).
         # Slots are numbered node by node, a node's vectors in (length, name) order, then
@@ -254,7 +258,7 @@ class System:
     def pattern(self) -> Pattern:
         """Where the element blocks land in the reduced matrices' storage (built on first use)."""
         return Pattern(self.free.size, [self.reduced[s.dof_map] for s in self.sets], self.reduced_label,
-                       self.model.m)
+                       self.model.m, diagnosis=lambda: diagnose.suffix(self))
 
     @property
     def _Me(self) -> list[np.ndarray]:

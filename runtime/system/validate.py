@@ -134,6 +134,6 @@ def energy_balance(system, result, q0: np.ndarray | None, h: float, tol: float =
     if scale > 0.0 and drift > tol * scale:
         warnings.warn(EnergyBalanceWarning(
             f"the energy balance is violated by {drift:.3g} J, {100 * drift / scale:.3g} % of the run's largest energy "
-            f"{scale:.3g} J (tolerance {100 * tol:g} %, checks.ENERGY_TOL): the time step h = {h:.3g} is probably too "
+            f"{scale:.3g} J (tolerance {100 * tol:g} %, validate.ENERGY_TOL): the time step h = {h:.3g} is probably too "
             "large for the motion; reduce h (and compare), or use rho_inf closer to 1 for less numerical damping"),
             stacklevel=3)

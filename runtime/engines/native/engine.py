@@ -1,491 +1,178 @@
-"""The native engine: the static Newton loop and the generalized-α time loop run in C (runtime/engines/native/c/).
+"""The native engine: the solvers' primitives in C, and the static Newton loop and the
+generalized-α time loop run whole in C as declared fast paths.
 
-Same equations, predictor, convergence tests and (by default) refresh policy as the readable
-Python versions (``reference.newton``, ``reference.integrate``); the element kernels are called
-from C through function pointers. Banded patterns (beams) are assembled in LAPACK band storage and
-factorised by the engine's own band LDLᵀ (runtime/engines/native/c/band.c) when the matrix is positive definite
-(the normal case: the matrices are symmetric), else by its banded LU with partial pivoting, with
-the assembly interleaved with the elimination (a frontal pass whose working set stays in cache).
-Wider patterns (plates, triangle meshes) are assembled in compressed columns and factorised by
-CHOLMOD (runtime/linalg/cholmod.py); without CHOLMOD, ``engine='auto'`` falls back to Python for them,
-as it does when the engine cannot be built.
+Primitives (``forces``, ``factorise``, ``solve``) call the engine's C assembly and band LDLᵀ/LU
+or CHOLMOD (c/assembly.c, c/band.c; the context of runtime/engines/native/context.py), so the
+shared loops of runtime/solvers/ run on them unchanged. The fast paths (c/loops.c) are the same
+loops written in C: on small beam models the shared loop's Python overhead per iteration is
+several times the C work (benchmarks/bench_runtime.py, section "fast path"), so the solvers
+call them when the request fits (``static_newton``, ``run_dynamic``), and tests prove that
+they take the same iterations as the shared loop over these primitives.
 
-Everything the C loop needs (cffi structs, pointers into numpy buffers, kernel addresses) is
-created once per system (``_Context``, cached on the system and rebuilt when its arrays are
-replaced) and reused by later runs; a run creates only its state and record buffers.
+What the fast paths add, all deliberate:
 
-Differences from the Python engine, all deliberate:
-
-- a non-finite iteration matrix or increment is a failed Newton iteration (step reduction,
-  load-step halving, finally ConvergenceError), where Python's LAPACK path raises
-  SingularModelError;
-- the singular-pivot message maps band columns to global coordinates (band column → free
-  coordinate → label), also when fixed coordinates precede free ones;
-- modified Newton can use a contraction-based refresh (``refresh='contraction'``, documented in
-  runtime/engines/native/c/loops.c), or that refresh with a co-rotated iteration matrix (``refresh='corotated'``: the
-  stale factors applied in each node's frame rotated since the factorisation, runtime/engines/native/c/loops.c:
-  rot_save); ``'reference'`` is the rule of runtime/engines/python.py, and the default of
-  integrate_native and of ``dynamic.integrate(engine='native')``; ``dynamic.integrate`` with
-  ``engine='auto'`` uses ``'corotated'`` for modified Newton;
-- patterns wider than a band (plates, triangle meshes) are assembled in compressed columns and
-  factorised by CHOLMOD (runtime/linalg/cholmod.py), when it is installed;
+- modified Newton in the time loop can use a contraction-based refresh (``refresh='contraction'``,
+  documented in c/loops.c), or that refresh with a co-rotated iteration matrix
+  (``refresh='corotated'``: the stale factors applied in each node's frame rotated since the
+  factorisation, c/loops.c: rot_save); ``'reference'`` is the shared loop's rule;
+- a non-finite iteration matrix is a failed Newton iteration (step reduction, load-step halving,
+  finally ConvergenceError), as in the shared loop over these primitives (NonFiniteMatrix);
+- the singular-pivot message maps band columns to global coordinates;
 - the first Newton iteration of a step reuses f(q_n) (the predictor is q_n): one force
   evaluation less per step, bitwise the same result.
 """
 from __future__ import annotations
 
-import csv
-import functools
-import logging
+import contextlib
 import math
-import re
-import threading
-import time
-from pathlib import Path
-from typing import Sequence
+from typing import Callable, Iterator
 
 import numpy as np
 
-from ...system import validate
-from ...system import diagnose
-from ...linalg import linsolve
-from .. import python as reference
-from ...linalg import cholmod
-from ...errors import ConvergenceError, SingularModelError
-from ...solvers.results import DynamicResult, Iteration, Progress, State
-from ...solvers.schemes import THETA_MODIFIED, scheme_parameters
-
-log = logging.getLogger("ancfgen")
-
-# The engine's C sources (runtime/engines/native/c/), compiled as one translation unit in this order.
-_SOURCES = tuple(Path(__file__).with_name("c") / f for f in ("engine.h", "assembly.c", "band.c", "loops.c"))
-# -O3 for this hand-written file only (the generated kernels keep the default flags): the band
-# loops unroll and vectorise; at n = 64 the factorisation takes 7.2 µs instead of 13.9 µs and a
-# substitution 2.4 µs instead of 3.5 µs. Part of the cache key, like every flag.
-EXTRA_FLAGS: tuple[str, ...] = ("-O3",)
-OPENMP_FLAGS: tuple[str, ...] = ("-fopenmp",)
-OPENMP_LIBRARIES: tuple[str, ...] = ("gomp",)
-BLOCK = 32  # elements per kernel call: the element matrices and vectors of a block stay in cache
-# Steps per C call: with an output file or a progress bar (rows and the bar are updated between
-# calls), and otherwise (a few ms of C at n = 1, so Ctrl-C is honoured; < 1 % overhead).
-CHUNK_STEPS = 1000
-CHUNK_STEPS_QUIET = 5000
-MAX_RECORDS = 1 << 20  # record buffer rows per C call
-REFRESH = {"reference": 0, "contraction": 1, "corotated": 2}
-# Contraction refresh threshold: refresh the iteration matrix when ‖Δq_k‖/‖Δq_k−1‖ > THETA_MAX.
-# Exudyn's modifiedNewtonContractivity rule uses 0.5; a refactorisation costs about four
-# modified iterations here (beams, n = 16 … 1024), and on the flexible pendulum 0.05 minimises
-# iterations + 4 × refactorisations (n = 16, 1 s: 5777 + 4·141 vs 6397 + 4·137 at 0.5).
-THETA_MAX = 0.05
-K_REFRESH = 8  # 'contraction': refresh from this Newton iteration of a step on
-# 'corotated' (co-rotated iteration matrix, runtime/engines/native/c/loops.c: rot_save): refresh from iteration K_COROT
-# on, as the reference rule, or after a contraction above THETA_COROT (a guard; it does not fire
-# on the flexible pendulum); co-rotate from iteration ROT_FROM on, and from the 2nd once a plain
-# 2nd iteration contracted by more than THETA_ROT2 (runtime/engines/native/c/loops.c, policy 2). Flexible pendulum, 0.2 s,
-# iterations + 3.8 × refactorisations + 1 per step at n = 64 / 1024 / 4096: 5.73 / 5.72 / 5.75
-# (reference rule 5.74 / 7.07 / 10.2); K_COROT 6 → 5.95 … 5.96, 4 → 8.5; always from the 2nd
-# iteration → 6.18 / 7.01 / 8.91; ROT_FROM 4 → 5.73 / 6.14 / 6.95. A free steel strip spinning at
-# 4 rad/s (tests/test_corotated.py), n = 64 … 1024: 5.23 (reference 14.7; from the 3rd only: 13.7).
-# THETA_ROT2 0.05 … 0.5 give the same counts on both.
-THETA_COROT = 0.5
-K_COROT = 5
-ROT_FROM = 3
-THETA_ROT2 = 0.1
-
-OK, CHUNK, NOCONV, SINGULAR, NONFINITE, INDEFINITE = range(6)
-_DTYPES = {"double": np.dtype(np.float64), "int64_t": np.dtype(np.int64), "int32_t": np.dtype(np.int32)}
+from ...errors import SingularModelError
+from ...linalg import cholmod, linsolve
+from ..base import NonFiniteMatrix, SerialEngine
+from .context import (  # noqa: F401  (re-exported: tests and benchmarks reach them here)
+    BLOCK, CHUNK, CHUNK_STEPS, CHUNK_STEPS_QUIET, EXTRA_FLAGS, INDEFINITE, K_COROT, K_REFRESH, MAX_RECORDS,
+    NOCONV, NONFINITE, OK, REFRESH, ROT_FROM, SINGULAR, THETA_COROT, THETA_MAX, THETA_ROT2, _Context, _engine,
+    available)
 
 
-@functools.lru_cache(maxsize=None)
-def _engine():
-    """The compiled native engine (cffi module), built once per key by the kernel cache."""
-    from ...kernels.compile import load_module
-    # #line keeps the compiler's messages pointing at each file's own lines
-    src = "".join(f'#line 1 "{f.name}"\n' + f.read_text(encoding="utf-8") for f in _SOURCES)
-    m = re.search(r"/\* BEGIN CDEF \*/(.*?)/\* END CDEF \*/", src, re.S)
-    if m is None:  # pragma: no cover - a broken source file
-        raise RuntimeError(f"{_SOURCES[0]}: no BEGIN CDEF / END CDEF block")
-    from ...kernels.compile import KernelBuildError
-    try:  # OpenMP for the coloured element passes of sparse models; without it the same code runs serially
-        return load_module("ancfgen_native", src, m.group(1), extra_flags=EXTRA_FLAGS + OPENMP_FLAGS,
-                           libraries=OPENMP_LIBRARIES)
-    except KernelBuildError as exc:
-        log.warning("native engine: building with OpenMP failed (%s); building it without threads", exc)
-        return load_module("ancfgen_native", src, m.group(1), extra_flags=EXTRA_FLAGS)
+class NativeEngine(SerialEngine):
+    name = "native"
+    title = "native"
+    features = frozenset({"static", "dynamic", "refresh:reference", "refresh:contraction", "refresh:corotated"})
+    fast_paths = frozenset({"static", "dynamic"})
+    chunk_steps: int | None = None  # steps per C call of run_dynamic (None: CHUNK_STEPS or CHUNK_STEPS_QUIET)
 
+    @classmethod
+    def usable(cls, system, explicit: bool) -> bool:
+        if system.free.size == 0:  # nothing to solve; the band code needs at least one row
+            return False
+        if not system.pattern.banded and system.pattern.cholmod is None:
+            if explicit:
+                raise ValueError(f"engine='native' needs a banded pattern (half-bandwidth {system.pattern.kl} here "
+                                 "exceeds linsolve.BAND_LIMIT) or CHOLMOD for a sparse one (runtime/linalg/cholmod.py: "
+                                 f"{cholmod.INSTALL_HINT}); use engine='auto' or 'python'")
+            return False
+        if explicit:
+            _engine()  # let a build error propagate
+            return True
+        return available()
 
-_build_failed: list[str] = []
-
-
-def available() -> bool:
-    """True when the native engine can be built/loaded (a failure is logged once)."""
-    if _build_failed:
-        return False
-    try:
-        _engine()
-        return True
-    except Exception as exc:  # KernelBuildError and friends: fall back to Python
-        _build_failed.append(str(exc))
-        log.warning("native engine unavailable, using the Python engine: %s", exc)
-        return False
-
-
-def use_native(system, engine: str) -> bool:
-    """Dispatch rule of ``engine=``: 'python', 'native' (error if impossible), 'auto'."""
-    if engine == "python":
-        return False
-    if engine not in ("auto", "native"):
-        raise ValueError(f"engine {engine!r}: use 'auto', 'native' or 'python'")
-    if system.free.size == 0:  # nothing to solve; the band code needs at least one row
-        return False
-    if not system.pattern.banded and system.pattern.cholmod is None:
-        if engine == "native":
-            raise ValueError(f"engine='native' needs a banded pattern (half-bandwidth {system.pattern.kl} here "
-                             "exceeds linsolve.BAND_LIMIT) or CHOLMOD for a sparse one (runtime/linalg/cholmod.py: "
-                             f"{cholmod.INSTALL_HINT}); use engine='auto' or 'python'")
-        return False
-    if engine == "native":
-        _engine()  # let a build error propagate
-        return True
-    return available()
-
-
-def _kernel_addresses(el) -> tuple[int, int, int]:
-    """Addresses of an element's force, Jacobian and energy kernels (cached on the element)."""
-    adr = el.__dict__.get("_ancfgen_native_kernels")
-    if adr is None:
-        eff = el.ffi
-        adr = tuple(int(eff.cast("uintptr_t", eff.addressof(el.lib, el.manifest["kernels"][kind]["symbol"])))
-                    for kind in ("force", "jacobian", "energy"))
-        el.__dict__["_ancfgen_native_kernels"] = adr
-    return adr
-
-
-class _Context:
-    """cffi structs, buffers and kernel addresses of one system, created once."""
-
-    def __init__(self, system):
-        mod = _engine()
-        self.ffi, self.lib = ffi, lib = mod.ffi, mod.lib
-        self.lock = threading.Lock()
-        self.system = system
-        p = system.pattern
-        self.ident = self._identity(system)
-        keep = self._keep = []
-
-        def ptr(a: np.ndarray, ctype: str = "double"):
-            assert a.flags.c_contiguous and a.dtype == _DTYPES[ctype]
-            c = ffi.from_buffer(f"{ctype}[]", a)
-            keep.append((a, c))
-            return c
-
-        self.ptr = ptr
-        if system.n >= 2**31 - 1:
-            raise ValueError(f"native engine: {system.n} coordinates exceed its 32-bit indices")
-        if p.size >= 2**31 - 1:
-            raise ValueError("band storage too large for 32-bit positions")
-        nf, nsets = p.n, len(system.sets)
-        # threads of the coloured element passes (compressed columns only; OMP_NUM_THREADS), each
-        # with its own block of work buffers
-        nthr = max(1, int(lib.anc_max_threads())) if not p.banded else 1
-        kl, ku = (p.kl, p.ku) if p.banded else (0, 0)  # sparse: compressed columns, no band
-        ldl = kl + 1
-        # Every work array of the context is a slice of one float64 and one int32 buffer: on a
-        # small system the set-up (part of every solve on a freshly built system) is otherwise
-        # mostly numpy allocations and cffi buffers. Layout: (name, entries) in order.
-        flay = [("ab", p.size + 1), ("f", system.n)] + [(k, max(nf, 1)) for k in ("rb", "yb", "dinv", "pc", "ac", "rc")]
-        flay += [("Mdia", max(nf, 1) * (kl + ku + 1)), ("Ml", max(nf, 1) * ldl), ("xpad", max(nf, 1) + kl + ku),
-                 ("lb", max(nf, 1) * ldl + 1 + 8)]  # lb: + the dummy slot, + room to align it to 64 bytes
-        ilay = [("bandg", max(nf, 1)), ("ipiv", max(nf, 1)), ("mdr", kl + ku + 1), ("kpos", max(nsets, 1))]
-        own_pos: list[bool] = []
-        for k, st in enumerate(system.sets):
-            nd, ne = st.el.ndof, max(st.n, 1)
-            tb = nthr * BLOCK
-            flay += [(f"qe{k}", tb * nd), (f"fe{k}", tb * nd), (f"Ke{k}", tb * nd * nd), (f"We{k}", tb),
-                     (f"e0b{k}", tb * max(st.e0.shape[1], 1)), (f"parb{k}", tb * max(st.par.shape[1], 1)),
-                     (f"Wblk{k}", ne // BLOCK + 1)]
-            # the pattern's int32 positions are read in place (the largest index array: no copy)
-            own_pos.append(not (p.index[k].dtype == np.int32 and p.index[k].flags.c_contiguous))
-            ilay += [(f"dof{k}", ne * nd), (f"pos{k}", ne * nd * nd if own_pos[k] else 1),
-                     (f"lpos{k}", ne * nd * nd if p.banded else 1),
-                     (f"order{k}", ne), (f"emin{k}", ne), (f"emax{k}", ne), (f"cstart{k}", 65)]
-        foff, fsize = self._offsets(flay)
-        ioff, isize = self._offsets(ilay)
-        fbuf, ibuf = np.zeros(fsize), np.zeros(isize, np.int32)
-        fptr, iptr = ptr(fbuf), ptr(ibuf, "int32_t")
-
-        def iv(name):
-            o, m = ioff[name]
-            return ibuf[o:o + m]
-
-        def fp(name, shift=0):
-            return fptr + (foff[name][0] + shift)
-
-        def ip(name):
-            return iptr + ioff[name][0]
-
-        self.sets = ffi.new("anc_set[]", nsets)
-        for k, st in enumerate(system.sets):
-            el, sc = st.el, self.sets[k]
-            sc.nel, sc.ndof = st.n, el.ndof
-            sc.nmeas, sc.npar = st.e0.shape[1], st.par.shape[1]
-            iv(f"dof{k}")[:st.dof_map.size] = st.dof_map.ravel()
-            if own_pos[k]:
-                iv(f"pos{k}")[:p.index[k].size] = p.index[k]  # lpos: filled by anc_prepare from pos
-                sc.pos = ip(f"pos{k}")
-            else:
-                sc.pos = ptr(p.index[k], "int32_t")
-            sc.dof, sc.lpos = ip(f"dof{k}"), ip(f"lpos{k}")
-            sc.e0 = ptr(self._f64(st.e0))
-            sc.par = ptr(self._f64(st.par))
-            sc.qe, sc.fe, sc.Ke, sc.We = fp(f"qe{k}"), fp(f"fe{k}"), fp(f"Ke{k}"), fp(f"We{k}")
-            sc.e0b, sc.parb = fp(f"e0b{k}"), fp(f"parb{k}")
-            # band rows of each element (−1 for fixed coordinates): processing order by first row
-            red = system.reduced[st.dof_map]
-            band = np.where(red >= 0, p.inv[np.maximum(red, 0)], -1)
-            if st.n:
-                free_any = (band >= 0).any(axis=1)
-                emin = np.where(free_any, np.where(band >= 0, band, np.iinfo(np.int64).max).min(axis=1), -1)
-                emax = band.max(axis=1)
-                order = np.argsort(emin, kind="stable")
-                if np.array_equal(order, np.arange(st.n)):
-                    sc.order = ffi.NULL
-                else:
-                    iv(f"order{k}")[:] = order
-                    sc.order = ip(f"order{k}")
-                    emin, emax = emin[order], emax[order]
-                iv(f"emin{k}")[:] = emin
-                iv(f"emax{k}")[:] = emax
-            else:
-                sc.order = ffi.NULL
-            sc.emin, sc.emax = ip(f"emin{k}"), ip(f"emax{k}")
-            sc.force, sc.jacobian, sc.energy = _kernel_addresses(el)
-            sc.ncol, sc.cstart, sc.Wblk = 0, ip(f"cstart{k}"), fp(f"Wblk{k}")
-            if not p.banded and st.n:  # no frontal order: colour the elements for the threaded passes
-                sc.ncol = lib.anc_colour(ip(f"dof{k}"), st.n, el.ndof, system.n, ip(f"order{k}"), sc.cstart)
-                sc.order = ip(f"order{k}") if sc.ncol > 0 else ffi.NULL
-        S = self.S = ffi.new("anc_sys *")
-        S.n, S.nf, S.kl, S.ku, S.ldab = system.n, nf, kl, ku, p.ldab if p.banded else 1
-        S.sparse, S.size = int(not p.banded), p.size
-        if not p.banded:
-            self.cholmod = p.cholmod  # kept alive with the context
-            S.colptr = ptr(p.csc_indptr, "int32_t")
-            S.rowind = ptr(p.csc_indices, "int32_t")
-            S.sp_ctx, S.sp_factor, S.sp_solve = self.cholmod.function_addresses
-        S.nsets, S.block, S.sets, S.nthr = nsets, BLOCK, self.sets, nthr
-        self.bandg = np.ascontiguousarray(system.free[p.perm], dtype=np.int64)
-        iv("bandg")[:nf] = self.bandg
-        S.bandg, S.ipiv, S.mdr, S.kpos = ip("bandg"), ip("ipiv"), ip("mdr"), ip("kpos")
-        S.Mb = ptr(self._f64(system.M_data))
-        S.F = ptr(self._f64(system.F_ext))
-        S.Qg = ptr(self._f64(system.Q_gravity))
-        self.ab = fbuf[:p.size + 1]
-        S.ab, S.f, S.rb, S.yb, S.dinv = fp("ab"), fp("f"), fp("rb"), fp("yb"), fp("dinv")
-        S.pc, S.ac, S.rc, S.Mdia, S.Ml, S.xpad = fp("pc"), fp("ac"), fp("rc"), fp("Mdia"), fp("Ml"), fp("xpad")
-        # LDLᵀ for the symmetric iteration matrices (kl = ku): columns of kl + 1 numbers, aligned
-        # to 64 bytes so that a planar-beam column (8 numbers) is one cache line
-        S.use_ldl, S.ldl, S.fact_kind = int(p.banded and kl == ku), ldl, 0
-        S.lb = fp("lb", (-(fbuf.ctypes.data + 8 * foff["lb"][0]) % 64) // 8)
-        S.pivot_tol = linsolve.PIVOT_TOL
-        lib.anc_prepare(S)
-        S.fact_valid = 0
-        self.hist_inc = self.hist_res = None
-        self.n_iter = ffi.new("int *")
-        self.rot_ready = False
-
-    def rotation_tables(self) -> None:
-        """The tables of the co-rotated iteration matrix (refresh='corotated'), built on first use:
-        for every node with a frame, the global coordinates of the slopes its rotation comes from
-        (planar: r_x; spatial: r_x and r_y, r_x alone for a cable node, or r_y and r_z for a fully
-        parameterised beam node without r_x, as in fp_beam3d_18 and _27: Gram–Schmidt of (r_y, r_z),
-        whose third axis r_y × r_z is the beam axis), and for every nodal vector with all m
-        components free, its band rows and the node whose rotation it follows (a coordinate vector
-        shared by a joint follows the first node). Nodes with neither r_x nor (in space) r_y and
-        r_z are not rotated."""
-        if self.rot_ready:
-            return
-        system, S = self.system, self.S
-        m = system.model.m
-        band_of = np.full(system.n, -1, dtype=np.int64)
-        band_of[self.bandg] = np.arange(self.bandg.size)
-        slot = system.slot_of
-        src, pairs, owner, seen = [], [], [], set()
-        for node, vecs in enumerate(system.model.node_vectors):
-            if "r_x" in vecs:
-                first, second = "r_x", ("r_y" if m == 3 and "r_y" in vecs else None)
-            elif m == 3 and "r_y" in vecs and "r_z" in vecs:
-                # the section slopes span the frame; rot_matrices only needs two independent vectors
-                first, second = "r_y", "r_z"
-            else:
-                continue
-            k = len(src)
-            row = [slot[(node, first, c)] for c in range(m)]
-            if m == 3:
-                row += [slot[(node, second, c)] for c in range(m)] if second else [-1, -1, -1]
-            src.append(row)
-            for v in sorted(vecs, key=lambda x: (len(x), x)):
-                gv = tuple(slot[(node, v, c)] for c in range(m))
-                if gv in seen:
-                    continue
-                seen.add(gv)
-                b = band_of[list(gv)]
-                if b.min() < 0:
-                    continue
-                pairs.append(b.tolist())
-                owner.append(k)
-        nn, npair = len(src), len(pairs)
-        w = 2 if m == 2 else 6
-        ptr = self.ptr
-        S.rot_m = m
-        S.rot_src = ptr(np.array(src if nn else [[0] * w], dtype=np.int64).reshape(-1), "int64_t")
-        S.rot_pair = ptr(np.array(pairs if npair else [[0] * m], dtype=np.int32).reshape(-1), "int32_t")
-        S.rot_node = ptr(np.array(owner if npair else [0], dtype=np.int32), "int32_t")
-        S.rot_ref = ptr(np.zeros(w * max(nn, 1)))
-        S.rot_cs = ptr(np.zeros((2 if m == 2 else 9) * max(nn, 1)))
-        S.rot_nnode, S.rot_npair = nn, npair
-        self.rot_ready = True
-
-    @staticmethod
-    def _offsets(layout: list[tuple[str, int]]) -> tuple[dict[str, tuple[int, int]], int]:
-        """(name → (offset, entries), total) of arrays laid out one after another."""
-        out, o = {}, 0
-        for name, m in layout:
-            out[name] = (o, m)
-            o += m
-        return out, o
-
-    @staticmethod
-    def _f64(a: np.ndarray) -> np.ndarray:
-        if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous):
-            raise TypeError("native engine: system arrays must be C-contiguous float64")
-        return a
-
-    @staticmethod
-    def _identity(system) -> tuple:
-        """The objects the context points into (it is rebuilt when any of them is replaced)."""
-        objs = [system.pattern, system.M_data, system.F_ext, system.Q_gravity, system.free]
-        for s in system.sets:
-            objs += [s.e0, s.par, s.dof_map]
-        return tuple(objs)
+    def __init__(self, system, ctx: _Context | None = None):
+        super().__init__(system)
+        self.ctx = ctx or _Context(system)
+        self._f = np.zeros(system.n)
+        self._status = OK
+        self._lu = None  # the pivoted LU of a matrix CHOLMOD refused (sparse storage)
+        self._perm = system.pattern.perm  # band row i holds free coordinate perm[i]
 
     def matches(self, system) -> bool:
-        now = self._identity(system)
-        return len(now) == len(self.ident) and all(a is b for a, b in zip(now, self.ident))
+        return self.system is system and self.ctx.matches(system)
 
-    def history_buffers(self, max_iter: int):
-        if self.hist_inc is None or self.hist_inc.size < max_iter:
-            self.hist_inc, self.hist_res = np.zeros(max(max_iter, 1)), np.zeros(max(max_iter, 1))
-            self.p_inc = self.ffi.from_buffer("double[]", self.hist_inc)
-            self.p_res = self.ffi.from_buffer("double[]", self.hist_res)
-        return self.p_inc, self.p_res
+    @contextlib.contextmanager
+    def lease(self) -> Iterator["NativeEngine"]:
+        eng = self
+        if not self.ctx.lock.acquire(blocking=False):  # another thread runs on it: a private context
+            eng = NativeEngine(self.system)
+            eng.ctx.lock.acquire()
+        try:
+            eng.ctx.S.pivot_tol = linsolve.PIVOT_TOL  # follow the Python engine's setting
+            yield eng
+        finally:
+            eng.ctx.lock.release()
 
-    def singular_error(self, what: str = "tangent", data: np.ndarray | None = None) -> SingularModelError:
-        """The error of a singular factorisation. Sparse storage: CHOLMOD names no pivots, so the
-        matrix ``data`` (the pattern's storage) goes through the pivoted LU, which names them."""
-        if not self.system.pattern.banded and data is not None:
-            try:
-                self.system.pattern.factor(data)
-            except SingularModelError as exc:
-                return exc
-        S = self.S
-        bad = [int(S.bad[i]) for i in range(min(int(S.n_bad), 8))]
-        cols = sorted({int(self.bandg[j]) for j in bad})
-        names = ", ".join(self.system.label(c) for c in cols)
-        return SingularModelError(
-            f"the model is under-constrained: the {what} is singular, with zero pivots at {len(cols)}"
-            f"{'+' if S.n_bad > 8 else ''} free coordinate(s) {names}. Fix or connect these coordinates "
-            "(a rigid-body motion or an unloaded mechanism is free)" + diagnose.suffix(self.system))
+    # ------------------------------------------------------------------ primitives
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+        ctx, s = self.ctx, self.system
+        q = self._q = np.ascontiguousarray(self.full(x))
+        pq, pf = ctx.ffi.from_buffer("double[]", q), ctx.ffi.from_buffer("double[]", self._f)
+        if tangent:
+            self._status = int(ctx.lib.anc_tangent_factor(ctx.S, pq, pf, float(c_f), float(c_m)))
+            self._coef = (c_f, c_m)
+            ctx.S.fact_valid = 0  # the C loops' kept factors are overwritten
+        else:
+            ctx.lib.anc_eval_force(ctx.S, pq, pf, ctx.ffi.NULL)
+        return self._f[s.free]
 
+    def factorise(self) -> None:
+        st, self._lu = self._status, None
+        if st == OK:
+            return
+        if st == NONFINITE:
+            raise NonFiniteMatrix("the iteration matrix is not finite")
+        s = self.system
+        if st in (SINGULAR, INDEFINITE) and not s.pattern.banded:
+            # CHOLMOD refused it (not positive definite, or singular): the pivoted LU continues, and
+            # names the free coordinates if the matrix is singular
+            c_f, c_m = self._coef
+            data = c_f * s.force_and_tangent_data(self._q)[1]
+            if c_m != 0.0:
+                data += c_m * s.M_data
+            self._lu = s.pattern.factor(data)
+            return
+        raise self.ctx.singular_error()
 
-class _Lease:
-    """The system's cached context (or a private one while another thread holds it)."""
+    def solve(self, b):
+        if self._lu is not None:
+            return self._lu.solve(b)
+        rb = np.ascontiguousarray(b[self._perm], dtype=float)
+        self.ctx.lib.anc_solve(self.ctx.S, self.ctx.ffi.from_buffer("double[]", rb))
+        out = np.empty_like(rb)
+        out[self._perm] = rb
+        return out
 
-    def __init__(self, system):
-        ctx = system.__dict__.get("_ancfgen_native")
-        if ctx is None or not ctx.matches(system):
-            ctx = _Context(system)
-            system.__dict__["_ancfgen_native"] = ctx
-        if not ctx.lock.acquire(blocking=False):
-            ctx = _Context(system)
-            ctx.lock.acquire()
-        ctx.S.pivot_tol = linsolve.PIVOT_TOL  # follow the Python engine's setting
-        self.ctx = ctx
-
-    def __enter__(self) -> _Context:
-        return self.ctx
-
-    def __exit__(self, *exc) -> None:
-        self.ctx.lock.release()
-
-
-# ---------------------------------------------------------------------------------- statics
-
-def newton_native(system, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_iter: int,
-                  criterion: str, rtol_residual: float, history: list, modified: bool = False,
-                  fresh: bool = False) -> tuple[np.ndarray, bool]:
-    """reference.newton in C: Newton iterations at one load factor; returns (q, converged).
-    ``modified``: keep the factors while the increments contract (static.THETA_MODIFIED), also
-    from the previous load step unless ``fresh``."""
-    q = validate.state_vector(system, q, "q")  # a checked copy, as reference.newton makes
-    with _Lease(system) as ctx:
+    # ------------------------------------------------------------------ fast path: statics
+    def static_newton(self, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_iter: int,
+                      criterion: str, rtol_residual: float, theta: float, keep: bool) -> tuple[str, list, list]:
+        """The shared static Newton loop (runtime/solvers/newton.py) in C at one load factor; q
+        (all coordinates) is updated in place. ``theta`` > 0: modified Newton with that
+        contraction rule, reusing the factors of the previous load step when ``keep``. Returns
+        (status, increments, residuals): status 'ok', 'noconv' or 'fallback' (CHOLMOD refused
+        the tangent: the caller continues the load step with the shared loop over the pivoted LU)."""
+        ctx = self.ctx
+        self.factors_for = None  # the shared loop's factors (if any) are not the C loop's
         p_inc, p_res = ctx.history_buffers(max_iter)
-        if fresh or not modified:
+        if not keep:
             ctx.S.fact_valid = 0
         st = ctx.lib.anc_static_newton(ctx.S, ctx.ffi.from_buffer("double[]", q), float(lam), float(atol),
                                        float(rtol), int(max_iter), 0 if criterion == "increment" else 1,
-                                       float(rtol_residual), p_inc, p_res, ctx.n_iter,
-                                       THETA_MODIFIED if modified else 0.0)
+                                       float(rtol_residual), p_inc, p_res, ctx.n_iter, float(theta))
         k = int(ctx.n_iter[0])
         inc, res = ctx.hist_inc[:k].tolist(), ctx.hist_res[:k].tolist()
-        history.extend(Iteration(lam, i + 1, inc[i], res[i]) for i in range(k))
-        if st in (SINGULAR, INDEFINITE) and not system.pattern.banded:
-            # CHOLMOD refused the tangent (not positive definite, or singular): the pivoted LU of
-            # the Python loop continues this load step, and names the coordinates if it is singular
-            return reference.newton(system, q, lam, atol=atol, rtol=rtol, max_iter=max_iter - k, criterion=criterion,
-                          rtol_residual=rtol_residual, history=history, modified=modified, fresh=True)
+        if st in (SINGULAR, INDEFINITE) and not self.system.pattern.banded:
+            return "fallback", inc, res
         if st == SINGULAR:
             raise ctx.singular_error()
-    return q, st == OK
+        return ("ok" if st == OK else "noconv"), inc, res
 
-
-# --------------------------------------------------------------------------------- dynamics
-
-def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: str = "generalized-alpha",
-                     newton: str = "modified", atol: float = 1e-10, rtol: float = 1e-10, max_iter: int = 12,
-                     min_step: float | None = None, outputs: Sequence[int] = (), save_every: int = 1,
-                     v0: np.ndarray | None = None, q0: np.ndarray | None = None, output_file=None,
-                     progress: bool | None = None, refresh: str = "reference", chunk_steps: int | None = None):
-    """dynamic.integrate in C (same arguments and DynamicResult). ``refresh``: the modified-Newton
-    refresh policy, 'reference' (as reference.py), 'contraction' or 'corotated' (see
-    runtime/engines/native/c/loops.c). The C loop runs in chunks of ``chunk_steps`` steps (default CHUNK_STEPS with an output file or a progress bar,
-    else CHUNK_STEPS_QUIET), so the CSV and the progress bar are updated as the run goes and an
-    interrupt is honoured between chunks."""
-    am, af, gamma, beta = scheme_parameters(t_end, h, scheme, rho_inf, newton)
-    if refresh not in REFRESH:
-        raise ValueError(f"refresh {refresh!r}: use {', '.join(map(repr, REFRESH))}")
-    if int(save_every) < 1:
-        raise ValueError(f"save_every = {save_every} must be ≥ 1")
-    save_every = int(save_every)
-    min_step = h / 64 if min_step is None else min_step
-    n = system.n
-    q = validate.state_vector(system, system.q0 if q0 is None else q0, "q0")
-    v = np.zeros(n) if v0 is None else validate.state_vector(system, v0, "v0")
-    q[system.fixed_idx] = system.fixed_val
-    v[system.fixed_idx] = 0.0
-    outputs = validate.coordinate_indices(system, outputs, "outputs")  # C indexes q with them
-    labels = [system.label(i) for i in outputs]
-    out_idx = np.array(outputs if outputs else [0], dtype=np.int64)
-    n_out = len(outputs)
-    progress = (t_end / h > 20000) if progress is None else progress
-    bar = Progress(t_end, progress)
-    if chunk_steps is None:
-        chunk_steps = CHUNK_STEPS if (output_file is not None or progress) else CHUNK_STEPS_QUIET
-    chunk_steps = max(1, int(chunk_steps))
-    n_steps = math.ceil(t_end / h * (1 + 1e-12))
-    rec_cap = int(min(min(chunk_steps, n_steps + 2) // save_every + 3, MAX_RECORDS))
-
-    with _Lease(system) as ctx:
+    # ------------------------------------------------------------------ fast path: dynamics
+    def run_dynamic(self, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, min_step: float,
+                    params: tuple[float, float, float, float], atol: float, rtol: float, max_iter: int,
+                    full: bool, save_every: int, outputs: list[int], refresh: str,
+                    record: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None],
+                    progress: Callable[[float], None], log_reductions: Callable[[int, float], None],
+                    chunked: bool) -> dict:
+        """The shared generalized-α loop (runtime/solvers/dynamic.py) in C, from (q, v) at rest
+        forces: the consistent acceleration, the steps, and the records, which come back through
+        ``record(t, outputs, T, U, V)`` in chunks (a chunk of ``chunk_steps`` steps per C call,
+        so output files and the progress bar follow the run and Ctrl-C is honoured between
+        chunks). Returns the final (t, q, v, a), the counts, and on failure 'status' with the
+        failed step's (t, h)."""
+        if refresh not in REFRESH:
+            raise ValueError(f"refresh {refresh!r}: use {', '.join(map(repr, REFRESH))}")
+        ctx, s = self.ctx, self.system
+        self.factors_for = None
         ffi, lib = ctx.ffi, ctx.lib
+        n = s.n
+        am, af, gamma, beta = params
+        chunk_steps = self.chunk_steps or (CHUNK_STEPS if chunked else CHUNK_STEPS_QUIET)
+        chunk_steps = max(1, int(chunk_steps))
+        n_steps = math.ceil(t_end / h * (1 + 1e-12))
+        rec_cap = int(min(min(chunk_steps, n_steps + 2) // save_every + 3, MAX_RECORDS))
+        n_out = len(outputs)
+        out_idx = np.array(outputs if outputs else [0], dtype=np.int64)
         a, fq, qk, fk = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         rec = {k: np.zeros(rec_cap) for k in ("t", "T", "U", "V")}
         rec_o = np.zeros((rec_cap, max(n_out, 1)))
@@ -499,10 +186,10 @@ def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, sc
         D = ffi.new("anc_dyn *")
         D.t, D.t_end, D.h, D.hh, D.min_step = 0.0, float(t_end), float(h), float(h), float(min_step)
         D.am, D.af, D.gamma, D.beta, D.atol, D.rtol = am, af, gamma, beta, float(atol), float(rtol)
-        D.max_iter, D.full, D.save_every, D.policy = int(max_iter), newton == "full", save_every, REFRESH[refresh]
+        D.max_iter, D.full, D.save_every, D.policy = int(max_iter), bool(full), int(save_every), REFRESH[refresh]
         D.theta_max, D.k_refresh = (THETA_COROT, K_COROT) if refresh == "corotated" else (THETA_MAX, K_REFRESH)
         D.rot_from, D.theta_rot2, D.rot2 = ROT_FROM, THETA_ROT2, 0
-        if refresh == "corotated" and newton != "full":
+        if refresh == "corotated" and not full:
             ctx.rotation_tables()
         D.max_steps = chunk_steps
         D.q, D.v, D.a, D.fq, D.qk, D.fk = P(q), P(v), P(a), P(fq), P(qk), P(fk)
@@ -511,68 +198,59 @@ def integrate_native(system, t_end: float, h: float, *, rho_inf: float = 0.9, sc
         D.rec_t, D.rec_o, D.rec_T, D.rec_U, D.rec_V = P(rec["t"]), P(rec_o), P(rec["T"]), P(rec["U"]), P(rec["V"])
         ctx.S.fact_valid = 0
 
-        chunks = {k: [] for k in ("t", "o", "T", "U", "V")}
-        writer = fh = None
-        if output_file is not None:
-            fh = open(output_file, "w", newline="")
-            writer = csv.writer(fh)
-            writer.writerow(["t"] + labels + ["kinetic", "strain", "gravity"])
-
         def harvest() -> None:
             k = int(D.n_rec)
-            if k == 0:
-                return
-            o = rec_o[:k, :n_out].copy()
-            for key in ("t", "T", "U", "V"):
-                chunks[key].append(rec[key][:k].copy())
-            chunks["o"].append(o)
-            if writer is not None:
-                tt, TT, UU, VV = (rec[key][:k].tolist() for key in ("t", "T", "U", "V"))
-                ol = o.tolist()
-                writer.writerows([repr(tt[i])] + [repr(x) for x in ol[i]] + [repr(TT[i]), repr(UU[i]), repr(VV[i])]
-                                 for i in range(k))
-                fh.flush()
-            D.n_rec = 0
+            if k:
+                record(rec["t"][:k].copy(), rec_o[:k, :n_out].copy(), rec["T"][:k].copy(), rec["U"][:k].copy(),
+                       rec["V"][:k].copy())
+                D.n_rec = 0
 
-        wall0 = time.perf_counter()
-        try:
-            st = lib.anc_dyn_init(ctx.S, D, 1)
-            if st == SINGULAR:
-                raise ctx.singular_error("mass matrix", system.M_data)
-            if st == NONFINITE:
-                raise ConvergenceError("the initial acceleration is not finite (check the model's loads and state)",
-                                       state=State(0.0, q.copy(), v.copy(), a.copy()))
-            reductions = 0
-            while True:
-                st = lib.anc_dyn_run(ctx.S, D)
-                harvest()
-                if D.reductions > reductions:
-                    log.info("Newton failed %d time(s) up to t = %.6g; the step was reduced", D.reductions - reductions, D.t)
-                    reductions = int(D.reductions)
-                bar.update(float(D.t))
-                if st != CHUNK:
-                    break
-            if st == SINGULAR:
-                t, hs = float(D.fail_t), float(D.fail_h)
-                c_m = (1 - am) / (beta * hs * hs)
-                data = None
-                if not system.pattern.banded:
-                    data = (1 - af) * system.force_and_tangent_data(q)[1] + c_m * system.M_data
-                raise ctx.singular_error(data=data)
-            if st in (NOCONV, NONFINITE):
-                t, hs = float(D.fail_t), float(D.fail_h)
-                why = " (non-finite values in the Newton iteration)" if st == NONFINITE else ""
-                raise ConvergenceError(
-                    f"time step {int(D.step_no) + 1}, t = {t:.6g} → {t + hs:.6g}, did not converge even at h = {hs:.3g} "
-                    f"(min_step {min_step:.3g}){why}; the last good state at t = {t:.6g} is kept in .state. "
-                    "Try a smaller h, full Newton, or more damping (smaller rho_inf)",
-                    state=State(t, q.copy(), v.copy(), a.copy()))
-        finally:
-            if fh is not None:
-                fh.close()
-        wall = time.perf_counter() - wall0
-        cat = {k: (np.concatenate(c) if c else np.zeros(0)) for k, c in chunks.items() if k != "o"}
-        o = np.concatenate(chunks["o"]) if chunks["o"] else np.zeros((0, n_out))
-        return DynamicResult(cat["t"], o.reshape(len(cat["t"]), n_out), labels, cat["T"], cat["U"], cat["V"],
-                             State(float(D.t), q, v, a), int(D.step_no), int(D.iters), int(D.facts),
-                             int(D.reductions), wall)
+        out = {"a": a}
+        st = lib.anc_dyn_init(ctx.S, D, 1)
+        if st == SINGULAR:
+            raise ctx.singular_error("mass matrix", s.M_data)
+        if st == NONFINITE:
+            out.update(status="initial", t=0.0)
+            return out
+        reductions = 0
+        while True:
+            st = lib.anc_dyn_run(ctx.S, D)
+            harvest()
+            if D.reductions > reductions:
+                log_reductions(int(D.reductions - reductions), float(D.t))
+                reductions = int(D.reductions)
+            progress(float(D.t))
+            if st != CHUNK:
+                break
+        out.update(t=float(D.t), steps=int(D.step_no), iters=int(D.iters), facts=int(D.facts),
+                   reductions=int(D.reductions))
+        if st == SINGULAR:
+            hs = float(D.fail_h)
+            data = None
+            if not s.pattern.banded:
+                data = (1 - af) * s.force_and_tangent_data(q)[1] + (1 - am) / (beta * hs * hs) * s.M_data
+            raise ctx.singular_error(data=data)
+        if st in (NOCONV, NONFINITE):
+            out.update(status="nonfinite" if st == NONFINITE else "noconv", t=float(D.fail_t), h=float(D.fail_h),
+                       steps=int(D.step_no))
+        return out
+
+
+# ---------------------------------------------------------------------------- the older entry points
+
+def use_native(system, engine: str) -> bool:
+    """Whether ``engine=`` ('python', 'native' — an error if it cannot run —, 'auto') runs the
+    native engine on ``system``."""
+    if engine == "python":
+        return False
+    if engine not in ("auto", "native"):
+        raise ValueError(f"engine {engine!r}: use 'auto', 'native' or 'python'")
+    return NativeEngine.usable(system, explicit=engine == "native")
+
+
+@contextlib.contextmanager
+def _Lease(system) -> Iterator[_Context]:
+    """The system's native context for one run (tests and benchmarks reach the C side through it)."""
+    from ..base import instance
+    with instance(system, NativeEngine).lease() as eng:
+        yield eng.ctx

@@ -47,11 +47,10 @@ def natural_frequencies_petsc(system, n_modes: int, q: np.ndarray, *, sigma: flo
                               at_reference: bool) -> tuple[np.ndarray, np.ndarray]:
     """The ``n_modes`` eigenpairs nearest ``sigma`` (the lowest for σ = 0) on SLEPc, as (ω,
     shapes) for eigen.natural_frequencies's Modes (the checks are its own)."""
-    from .dynamic import _Stepper
+    from ..base import instance
+    from .engine import PetscEngine
     SLEPc = slepc()
-    st = system.__dict__.get("_ancfgen_petsc_dyn")
-    if st is None:  # its M (the parallel mass matrix) and the element partition
-        st = system.__dict__["_ancfgen_petsc_dyn"] = _Stepper(system)
+    st = instance(system, PetscEngine)  # its M (the parallel mass matrix) and the element partition
     ctx, PETSc = st.ctx, st.PETSc
     K = ctx.new_matrix()
     ctx.element_forces(np.asarray(q, float), None, K)
@@ -128,5 +127,5 @@ def _refine(st, system, w2: np.ndarray, V: np.ndarray) -> np.ndarray:
             X.setArray((system.q0[system.free] + eps * phi)[st.ctx.lo:st.ctx.hi])
             st.q[:] = system.q0
             out[k] = 2.0 * st.strain_energy(X) / denom
-    st.q[system.fixed_idx] = system.fixed_val  # the stepper's template again
+    st.q[system.fixed_idx] = system.fixed_val  # the engine's template again
     return out

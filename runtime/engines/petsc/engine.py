@@ -1,12 +1,12 @@
-"""An engine on PETSc (petsc4py, MPI): the static Newton solve of a model distributed over ranks.
+"""An engine on PETSc (petsc4py, MPI): the solvers' primitives on a model distributed over ranks.
 
 Run a script under ``mpiexec -n N python script.py`` and call ``solve_static(system,
-engine="petsc")``: every rank builds the same Model and System — the numbering, constraint
-elimination and loads, about 0.1 kB per coordinate; the reference measures e0 are computed (and
-checked finite) for the rank's own elements only, and the serial engines' sparsity pattern and
-mass matrix are built only on first use, which this engine never makes — and the driver (load
-stepping, convergence test, errors) is the serial one, runtime/solvers/static.py. Each Newton step is
-PETSc's:
+engine="petsc")`` or ``integrate(..., engine="petsc")``: every rank builds the same Model and
+System — the numbering, constraint elimination and loads, about 0.1 kB per coordinate; the
+reference measures e0 are computed (and checked finite) for the rank's own elements only, and the
+serial engines' sparsity pattern and mass matrix are built only on first use, which this engine
+never makes — and every rank runs the solvers' loops (load stepping, Newton, the generalized-α
+step, recording: runtime/solvers/) on this engine's primitives (``PetscEngine``):
 
 - rank r owns a contiguous block of the free coordinates (PETSc's default row layout) and a
   contiguous block of every element set; it evaluates its elements with the same generated
@@ -24,7 +24,13 @@ PETSc's:
   which GAMG uses to build its coarse spaces (benchmarks/petsc_solvers.py: several times fewer
   iterations on a thin plate);
 - constraints are eliminated exactly as in the serial runtime (the unknowns are the free
-  coordinates), and the converged state returns on every rank as the usual StaticResult.
+  coordinates), and the result returns on every rank as the usual StaticResult or DynamicResult;
+- the time loop's iteration matrix (1 − α_f) K + c_m M goes into the same matrix (M, assembled
+  once in parallel, added on its subset pattern), and the energies and outputs are computed in
+  parallel (each rank its elements' strain energy, summed; the outputs scattered alone), so no rank
+  gathers the whole state during a run. PETSc's TS alpha2 is not used: it interpolates the state
+  where this scheme interpolates the forces, and starts from an estimated acceleration
+  (benchmarks/petsc_alpha2_check.py).
 
 A singular or indefinite tangent gives the serial runtime's SingularModelError on every rank (the
 factorisation's failure is collective in PETSc), so no rank is left waiting.
@@ -37,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ConvergenceError, ModelError, SingularModelError
-from ...solvers.results import Iteration
+from ..base import Engine
 
 INSTALL_HINT = ("apt-get install petsc-dev, then PETSC_DIR=$(pkg-config --variable=prefix PETSc) "
                 "pip install --no-build-isolation petsc4py==3.18.5 mpi4py (see the README's set-up)")
@@ -157,7 +163,6 @@ class _Distributed:
         self.x = PETSc.Vec().createMPI((PETSc.DECIDE, n), comm=self.comm)
         self.lo, self.hi = self.x.getOwnershipRange()
         self.ranges = np.asarray(self.x.getOwnershipRanges(), dtype=np.int64)
-        self.r = self.x.duplicate()
         # this rank's elements: a contiguous share of every set, and the free coordinates they touch
         from ...linalg.linsolve import _sorted_unique
         self.parts, need = [], []
@@ -298,14 +303,6 @@ class _Distributed:
     def default_options() -> dict:
         return dict(DEFAULT_OPTIONS)
 
-    def gather(self, q: np.ndarray) -> np.ndarray:
-        """q with this rank's ghost free coordinates taken from the distributed x."""
-        self.scatter.scatter(self.x, self.xloc, addv=self.PETSc.InsertMode.INSERT_VALUES,
-                             mode=self.PETSc.ScatterMode.FORWARD)
-        q = q.copy()
-        q[self.system.free[self.need]] = self.xloc.getArray(readonly=True)
-        return q
-
     def _add_matrix(self, A, data: np.ndarray) -> None:
         """A ← the local rows' sums, added over ranks (off-rank rows travel with PETSc's assembly)."""
         PETSc = self.PETSc
@@ -352,18 +349,6 @@ class _Distributed:
         self._add_matrix(M, data)
         return M
 
-    def evaluate(self, q: np.ndarray, lam: float, tangent: bool) -> float:
-        """r ← f(q) − λ F_ext on the free coordinates (and A ← K(q)); returns ‖r‖."""
-        s, PETSc = self.system, self.PETSc
-        self.element_forces(q, self.r, self.A if tangent else None)
-        self.fnorm = self.r.norm()  # ‖f‖ on the free coordinates (the serial 'both' criterion's scale)
-        # − λ F_ext on the owned rows (each rank adds its own range once)
-        own = np.arange(self.lo, self.hi)
-        self.r.setValues(own.astype(PETSc.IntType), -lam * s.F_ext[s.free[own]], addv=PETSc.InsertMode.ADD_VALUES)
-        self.r.assemblyBegin()
-        self.r.assemblyEnd()
-        return self.r.norm()
-
     def null_pivots(self) -> int:
         """Null pivots MUMPS found in the last factorisation (0 for another solver)."""
         try:
@@ -372,12 +357,12 @@ class _Distributed:
         except Exception:  # not MUMPS, or no factorisation (an iterative KSP)
             return 0
 
-    def solved(self, dx) -> bool:
-        """‖A Δx − b‖ ≤ LINEAR_RESIDUAL_TOL ‖b‖ for the right-hand side b = self.r (collective)."""
-        t = self.r.duplicate()
+    def solved(self, dx, b) -> bool:
+        """‖A Δx − b‖ ≤ LINEAR_RESIDUAL_TOL ‖b‖ (collective)."""
+        t = b.duplicate()
         self.A.mult(dx, t)
-        t.axpy(-1.0, self.r)
-        return bool(t.norm() <= LINEAR_RESIDUAL_TOL * max(self.r.norm(), 1e-300))
+        t.axpy(-1.0, b)
+        return bool(t.norm() <= LINEAR_RESIDUAL_TOL * max(b.norm(), 1e-300))
 
     def full(self, v) -> np.ndarray:
         """A distributed vector as a numpy array on every rank."""
@@ -386,80 +371,172 @@ class _Distributed:
         return seq.getArray(readonly=True).copy()
 
 
-def _context(system) -> _Distributed:
-    ctx = system.__dict__.get("_ancfgen_petsc")
-    if ctx is None:
-        ctx = system.__dict__["_ancfgen_petsc"] = _Distributed(system)
-    return ctx
+class PetscEngine(Engine):
+    """The solvers' primitives on PETSc: vectors are parallel Vecs over the owned free coordinates,
+    the iteration matrix A = c_f K + c_m M a parallel AIJ matrix, its factors the KSP's (MUMPS
+    Cholesky unless the options database says otherwise). Every rank runs the shared loops;
+    the norms and dot products are PETSc's (collective), so every rank takes the same branch."""
 
+    name = "petsc"
+    title = "PETSc"
+    features = frozenset({"static", "dynamic", "eigen", "refresh:reference"})
+    distributed = True
 
-def newton_petsc(system, q: np.ndarray, lam: float, *, atol: float, rtol: float, max_iter: int,
-                 criterion: str, rtol_residual: float, history: list, modified: bool = False,
-                 fresh: bool = False) -> tuple[np.ndarray, bool]:
-    """Newton iterations at one load factor on PETSc (the contract of reference.newton): the
-    tangent assembled in parallel and solved by the KSP; the increment criterion of the serial
-    runtime, ‖Δq‖ ≤ atol + rtol‖q‖ on the free coordinates. ``modified`` keeps the KSP's factors
-    while the increments contract by half."""
-    from ...solvers.schemes import THETA_MODIFIED
-    ctx = _context(system)
-    PETSc = ctx.PETSc
-    free = system.free
-    q = np.array(q, dtype=float)
-    ctx.x.setValues(np.arange(ctx.lo, ctx.hi, dtype=PETSc.IntType), q[free[ctx.lo:ctx.hi]])
-    ctx.x.assemble()
-    dx = ctx.x.duplicate()
-    refresh, inc_prev = True, 0.0
-    if modified and not fresh and getattr(ctx, "factored", False):
-        refresh = False
-    # q keeps this rank's own and ghost coordinates current (ctx.gather); the whole of x is
-    # gathered only when the solve returns, or for an error message
-    def current() -> np.ndarray:
-        out = q.copy()
-        out[free] = ctx.full(ctx.x)
+    @classmethod
+    def usable(cls, system, explicit: bool) -> bool:
+        petsc()  # a ModelError naming what to install
+        return True
+
+    def __init__(self, system):
+        super().__init__(system)
+        d = self.ctx = _Distributed(system)
+        self.PETSc = d.PETSc
+        s = system
+        self.q = s.q0.copy()  # the all-coordinate template of the ghost gathers
+        self.q[s.fixed_idx] = s.fixed_val
+        self._F = self._Qg = self._M = self._kspM = None
+        self._A_ready = False
+        self._out_scatters: dict[tuple, tuple] = {}
+        # −q·Q_g of the fixed coordinates (constant): the gravity potential adds it to the free part
+        self.qg_fixed = float(self.q[s.fixed_idx] @ s.Q_gravity[s.fixed_idx]) if s.fixed_idx.size else 0.0
+
+    # ------------------------------------------------------------------ vectors
+    def _own(self, a: np.ndarray):
+        X = self.ctx.x.duplicate()
+        X.setArray(a[self.system.free[self.ctx.lo:self.ctx.hi]])
+        return X
+
+    def vector(self, q: np.ndarray):
+        return self._own(np.asarray(q, float))
+
+    def full(self, x, fixed: bool = True) -> np.ndarray:
+        s = self.system
+        out = np.zeros(s.n)
+        out[s.free] = self.ctx.full(x)
+        if fixed:
+            out[s.fixed_idx] = s.fixed_val
         return out
 
-    for it in range(1, max_iter + 1):
-        qg = q = ctx.gather(q)
-        rnorm = ctx.evaluate(qg, lam, refresh)
-        fnorm = ctx.fnorm
-        if not np.isfinite(rnorm):
-            history.append(Iteration(lam, it, float("inf"), rnorm))
-            ctx.factored = False
-            return current(), False
-        if refresh:
-            ctx.ksp.setOperators(ctx.A)
-            try:
-                ctx.ksp.setUp()
-            except PETSc.Error as exc:
-                raise _singular(system, qg) from exc
-            if ctx.null_pivots() > 0:
-                raise _singular(system, qg)
-            ctx.factored = True
-        ctx.r.scale(-1.0)
-        ctx.ksp.solve(ctx.r, dx)
-        reason = ctx.ksp.getConvergedReason()
-        if ctx.ksp.getType() != "preonly" and (reason < 0 or not ctx.solved(dx)):
-            raise _iterative_failure(ctx, reason)
-        if reason < 0 or not ctx.solved(dx):
-            raise _singular(system, current())
-        ctx.x.axpy(1.0, dx)
-        inc = dx.norm() / (atol + rtol * ctx.x.norm())
-        history.append(Iteration(lam, it, float(inc), float(rnorm)))
-        if not np.isfinite(inc):
-            ctx.factored = False
-            return current(), False
-        if inc <= 1.0:
-            if criterion == "increment":
-                return current(), True
-            # the serial test: ‖f(q) − λF‖ ≤ rtol_residual · max(‖λF‖, ‖f‖ at the iteration's start)
-            ref = max(float(np.linalg.norm(lam * system.F_ext[free])), fnorm, 1e-300)
-            q = ctx.gather(q)
-            if ctx.evaluate(q, lam, False) <= rtol_residual * ref:
-                return current(), True
-        refresh = not modified or (not refresh and it > 1 and inc > THETA_MODIFIED * inc_prev)
-        inc_prev = inc
-    ctx.factored = False
-    return current(), False
+    def values(self, x, idx: list[int]) -> np.ndarray:
+        """q at ``idx`` on every rank: the free ones scattered from x (not the whole state)."""
+        PETSc, s = self.PETSc, self.system
+        key = tuple(idx)
+        if key not in self._out_scatters:
+            red = s.reduced[list(idx)] if idx else np.zeros(0, np.int64)
+            iset = PETSc.IS().createGeneral(red[red >= 0].astype(PETSc.IntType), comm=PETSc.COMM_SELF)
+            loc = PETSc.Vec().createSeq(int(np.sum(red >= 0)), comm=PETSc.COMM_SELF)
+            self._out_scatters[key] = (red, loc, PETSc.Scatter().create(x, iset, loc, None))
+        red, loc, scat = self._out_scatters[key]
+        scat.scatter(x, loc, addv=PETSc.InsertMode.INSERT_VALUES, mode=PETSc.ScatterMode.FORWARD)
+        o = self.q[list(idx)].copy()
+        o[red >= 0] = loc.getArray(readonly=True)
+        return o
+
+    def norm(self, x) -> float:
+        return float(x.norm())
+
+    def dot(self, x, y) -> float:
+        return float(x.dot(y))
+
+    def zeros(self):
+        X = self.ctx.x.duplicate()
+        X.set(0.0)
+        return X
+
+    def on_root(self) -> bool:
+        return self.ctx.rank == 0
+
+    def _state(self, X) -> np.ndarray:
+        """The all-coordinate q with this rank's coordinates (own and ghost) from X."""
+        d = self.ctx
+        d.scatter.scatter(X, d.xloc, addv=self.PETSc.InsertMode.INSERT_VALUES, mode=self.PETSc.ScatterMode.FORWARD)
+        self.q[self.system.free[d.need]] = d.xloc.getArray(readonly=True)
+        return self.q
+
+    # ------------------------------------------------------------------ operators
+    @property
+    def M(self):
+        """The constant mass matrix on the free coordinates, assembled in parallel (first use)."""
+        if self._M is None:
+            self._M = self.ctx.mass_matrix()
+        return self._M
+
+    def external(self):
+        if self._F is None:
+            self._F = self._own(self.system.F_ext)
+        return self._F
+
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+        d = self.ctx
+        self._x = x
+        f = d.x.duplicate()
+        d.element_forces(self._state(x), f, d.A if tangent else None, scale=c_f)
+        if tangent and c_m != 0.0:
+            d.A.axpy(c_m, self.M, structure=self.PETSc.Mat.Structure.SUBSET_NONZERO_PATTERN)
+        return f
+
+    def factorise(self) -> None:
+        d, PETSc = self.ctx, self.PETSc
+        d.ksp.setOperators(d.A)
+        try:
+            d.ksp.setUp()
+        except PETSc.Error as exc:
+            raise _singular(self.system, self.full(self._x)) from exc
+        if d.null_pivots() > 0:
+            raise _singular(self.system, self.full(self._x))
+
+    def solve(self, b):
+        d = self.ctx
+        dx = d.x.duplicate()
+        d.ksp.solve(b, dx)
+        reason = d.ksp.getConvergedReason()
+        ok = reason >= 0 and d.solved(dx, b)
+        if not ok and d.ksp.getType() != "preonly":
+            raise _iterative_failure(d, reason)
+        if not ok:
+            raise _singular(self.system, self.full(self._x))
+        return dx
+
+    def mass_times(self, x):
+        y = x.duplicate()
+        self.M.mult(x, y)
+        return y
+
+    def solve_mass(self, b):
+        """M a = b by the same direct solver (MUMPS's Cholesky of M, factorised once)."""
+        PETSc = self.PETSc
+        if self._kspM is None:
+            k = self._kspM = PETSc.KSP().create(comm=self.ctx.comm)
+            k.setType("preonly")
+            k.getPC().setType("cholesky")
+            k.getPC().setFactorSolverType("mumps")
+            k.setOperators(self.M)
+        a = b.duplicate()
+        self._kspM.solve(b, a)
+        if self._kspM.getConvergedReason() < 0:
+            raise SingularModelError("the mass matrix on the free coordinates is singular: every free coordinate "
+                                     "needs mass (check the density of every element set)")
+        return a
+
+    def allsum(self, x: float) -> float:
+        return x if self.ctx.size == 1 else float(self.ctx.comm.tompi4py().allreduce(x))
+
+    def strain_energy(self, x) -> float:
+        """U summed over the ranks' own elements (no rank gathers the whole state)."""
+        q = self._state(x)
+        return self.allsum(sum(float(np.sum(st.el.energy(np.ascontiguousarray(q[dm]), e0, st.par[a:b])))
+                               for (st, a, b, dm, red), e0 in zip(self.ctx.parts, self.ctx.e0s) if b > a))
+
+    def gravity_potential(self, x) -> float:
+        if self._Qg is None:
+            self._Qg = self._own(self.system.Q_gravity)
+        return -(float(x.dot(self._Qg)) + self.qg_fixed)
+
+
+def _context(system) -> _Distributed:
+    """The system's distributed data (tests and benchmarks reach the PETSc objects through it)."""
+    from ..base import instance
+    return instance(system, PetscEngine).ctx
 
 
 def _iterative_failure(ctx, reason: int) -> ConvergenceError:

@@ -3,11 +3,11 @@
  * engine.h (this file: the data the loops share, the cffi cdef), assembly.c (element kernels,
  * gathers and scatters), band.c (band storage: M·x, LU, LDLᵀ, the frontal assembly, and the
  * dispatch to the sparse factorisation of runtime/linalg/cholmod.c), loops.c (statics, dynamics,
- * co-rotation); native.py compiles them as one translation unit, in that order.
+ * co-rotation); context.py compiles them as one translation unit, in that order.
  *
- * Hand-written (not generated). Built with runtime.compile.load_module from runtime/engines/native/engine.py
+ * Hand-written (not generated). Built with runtime.kernels.compile.load_module from runtime/engines/native/context.py
  * (flags -O2 … -std=c99 -Wall -Werror, plus -O3 for this file). The Python versions in
- * runtime/engines/python.py are the readable reference; this file implements the
+ * runtime/solvers/ are the shared loops; this file implements the
  * same equations, predictor and convergence tests, with every per-iteration step (gather,
  * element kernels, scatter, band assembly, band factorisation, substitution, vector updates,
  * energies) done here. Status codes: ANC_OK, ANC_CHUNK (call again), ANC_NOCONV, ANC_SINGULAR
@@ -52,7 +52,7 @@
  * for the band, kl = ku = 0), and factorised and solved through two function pointers, CHOLMOD's
  * supernodal Cholesky with a symbolic analysis done once per pattern (runtime/linalg/cholmod.c). A
  * matrix it refuses (ANC_INDEFINITE: not positive definite; ANC_SINGULAR: a tiny pivot) stops a
- * static Newton solve (native.py continues it with the pivoted LU of runtime/linalg/linsolve.py) and
+ * static Newton solve (the solver continues it with the pivoted LU of runtime/linalg/linsolve.py) and
  * fails a time step's iteration (the step is reduced, which adds mass to the iteration matrix).
  *
  * In the Newton loops the assembly is interleaved with the factorisation (tangent_ldl_impl,
@@ -60,7 +60,7 @@
  * row just before the elimination reaches them, so the working set is a window of ~kl + ku
  * columns and the cost per element stays flat when the band outgrows the caches.
  *
- * Everything between BEGIN CDEF and END CDEF is also the cffi cdef (native.py extracts it), so
+ * Everything between BEGIN CDEF and END CDEF is also the cffi cdef (context.py extracts it), so
  * it may contain only typedefs and prototypes.
  */
 #include <math.h>
@@ -123,7 +123,7 @@ typedef struct {
     int32_t *kpos;        /* (nsets) work of anc_tangent_factor */
     int n_bad;            /* after a singular factorisation: number of bad pivots */
     int32_t bad[8];       /* ... and the first of them (band columns) */
-    /* co-rotated iteration matrix (policy 2; native.py builds the tables) */
+    /* co-rotated iteration matrix (policy 2; context.py builds the tables) */
     int rot_m;            /* 2 (planar) or 3 */
     int rot_nnode;        /* nodes that carry a rotation (those with an r_x) */
     int rot_npair;        /* nodal vectors (all m components free) rotated with their node */
@@ -134,7 +134,7 @@ typedef struct {
     double *rot_ref;      /* (rot_nnode, 2 or 6) work: the slopes of each node at the factorisation */
     double *rot_cs;       /* work: planar (rot_nnode, 2) cos, sin; spatial (rot_nnode, 9) R by rows,
                              each node's rotation since the factorisation */
-    /* symmetric positive definite iteration matrices: LDLᵀ (native.py sets use_ldl when kl = ku) */
+    /* symmetric positive definite iteration matrices: LDLᵀ (context.py sets use_ldl when kl = ku) */
     int use_ldl;          /* factorise by LDLᵀ (no pivoting) first, by the pivoted LU only if that fails */
     int fact_kind;        /* what the last successful factorisation left: 0 LU in ab, 1 LDLᵀ in lb */
     int ldl;              /* rows of lb: kl + 1 */

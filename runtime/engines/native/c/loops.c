@@ -3,7 +3,7 @@
 
 /* ------------------------------------------------------------------ statics */
 
-/* Newton iterations at one load factor (runtime/engines/python.py: newton). q (all coordinates) is
+/* Newton iterations at one load factor (runtime/solvers/newton.py, the shared loop). q (all coordinates) is
  * updated in place. hist_inc / hist_res (max_iter) receive the scaled increment and the
  * residual norm of each iteration; *n_iter their number. criterion 0: increment only;
  * 1: also ‖R(q)‖ ≤ rtol_residual · max(‖λF‖, ‖f‖). theta ≤ 0: full Newton (a factorisation
@@ -154,7 +154,7 @@ static int frame(const double *a, const double *c, double F[9])
 
 /* Spatial nodes: R taking the frame of a slope pair (a, c) at the factorisation to its frame now (exact
  * for any rigid rotation): (r_x, r_y) for plates and beams with r_x, (r_y, r_z) for a fully parameterised
- * beam node without r_x (native.py rotation_tables; the frame does not depend on which pair, only on
+ * beam node without r_x (context.py: rotation_tables; the frame does not depend on which pair, only on
  * using the same pair then and now). For a node with r_x only (a cable, no torsion), the smallest
  * rotation taking the direction of r_x then to r_x now, R = I + [v]× + [v]×² / (1 + c), v = â × b̂,
  * c = â · b̂. */
@@ -248,28 +248,28 @@ static void rot_apply(anc_sys *S, double *b, double sign)
     }
 }
 
-/* The time loop of runtime/engines/python.py: integrate. Runs until t_end (ANC_OK), or for
+/* The time loop of runtime/solvers/dynamic.py (the shared loop). Runs until t_end (ANC_OK), or for
  * max_steps steps / until rec_cap records are written (ANC_CHUNK: call again), or a failure:
  * ANC_NOCONV / ANC_NONFINITE (Newton failed even at min_step; D->q, v, a, t stay the last
  * good state, fail_t / fail_h the failed step) or ANC_SINGULAR (S->bad).
  *
  * Newton refresh policies for modified Newton (full Newton refactors every iteration):
- *   0 (reference, as runtime/engines/python.py): refresh the iteration matrix when there is none, the
+ *   0 (reference, as runtime/solvers/newton.py: FromIteration): refresh the iteration matrix when there is none, the
  *     step size changed, or from the 5th iteration of a step on;
  *   1 (contraction): keep the matrix across steps; refresh it at the next iteration when the
  *     contraction ‖Δq_k‖/‖Δq_k−1‖ of the current step exceeds theta_max (the rule of Exudyn's
- *     modifiedNewtonContractivity; native.py sets theta_max), also when none exists or the step
- *     size changed, and from iteration k_refresh (native.py: 8) on;
- *   2 (corotated): the refresh rule of policy 1 (native.py: theta_max 0.5, k_refresh 5, i.e. the
+ *     modifiedNewtonContractivity; engine.py sets theta_max), also when none exists or the step
+ *     size changed, and from iteration k_refresh (context.py: 8) on;
+ *   2 (corotated): the refresh rule of policy 1 (context.py: theta_max 0.5, k_refresh 5, i.e. the
  *     reference rule with a divergence guard), and the co-rotated iteration matrix (rot_save …
- *     rot_apply above) from iteration rot_from (native.py: 3) of a step on. The first iteration
+ *     rot_apply above) from iteration rot_from (context.py: 3) of a step on. The first iteration
  *     uses the plain matrix: it carries the step's large motion, and rotating each node
  *     separately breaks exact translation invariance. The second one too, as long as that works:
  *     on the flexible pendulum a co-rotated 2nd iteration leaves an error that the later ones
  *     reduce only ~1/100 per iteration instead of ~1/1000 (2–5 times more refactorisations);
  *     but where the plain matrix hardly contracts (a stiff beam spinning: ≈ 1 per iteration), the
  *     2nd iteration must be co-rotated too. So once the co-rotated 3rd increment of a step is
- *     more than theta_rot2 (native.py: 0.1) times the plain 2nd one (both with a matrix from
+ *     more than theta_rot2 (context.py: 0.1) times the plain 2nd one (both with a matrix from
  *     before the step), D->rot2 is set and the rest of the run co-rotates from the 2nd
  *     iteration on (the pendulum: ~1e-3, never set; the spinning strip: set in the first steps). */
 int anc_dyn_run(anc_sys *S, anc_dyn *D)
