@@ -193,6 +193,19 @@ def cmd_show(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    """``ancfgen demo``: examples/demo.py parses its own options."""
+    from ancfgen.examples.demo import main as demo_main
+    return demo_main(args.rest)
+
+
+def cmd_check(args) -> int:
+    """``ancfgen check``: generator/check_cli.py parses its own options. An import statement, not a
+    module name in a string, so that tests/test_generator_structure.py sees the dependency."""
+    from .check_cli import main as check_main
+    return check_main(args.rest)
+
+
 def main(argv: list[str] | None = None) -> int:
     from ancfgen import __version__
     parser = argparse.ArgumentParser(prog="ancfgen", description=__doc__.splitlines()[0].replace("``", ""))
@@ -223,11 +236,11 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--c", action="store_true", help="print the C source")
     g.add_argument("--latex", action="store_true", help="print the formulas (Markdown + LaTeX)")
     p.set_defaults(func=cmd_show)
-    for name, mod, helptext in [("demo", "ancfgen.examples.demo", "generate, check and simulate: the main job (demo --help)"),
-                                ("check", "ancfgen.generator.check", "check the paper's invariants on an element (check --help)")]:
+    for name, func, helptext in [("demo", cmd_demo, "generate, check and simulate: the main job (demo --help)"),
+                                 ("check", cmd_check, "check the paper's invariants on an element (check --help)")]:
         # These commands parse their own options (ancfgen demo --help).
         p = sub.add_parser(name, help=helptext, add_help=False)
-        p.set_defaults(func=lambda a, mod=mod: __import__(mod, fromlist=["main"]).main(a.rest), passthrough=True)
+        p.set_defaults(func=func, passthrough=True)
     args, rest = parser.parse_known_args(argv)
     if rest and not getattr(args, "passthrough", False):
         parser.error(f"unrecognized arguments: {' '.join(rest)}")

@@ -1,4 +1,4 @@
-"""Continuum energies for body prototypes (generator/body.py), and their linearisation checks.
+"""Continuum energies for body prototypes (generator/body.py), and their independent linear reference.
 
 The local quantities are the columns of the deformation gradient F = ∂r/∂X = [r_x, r_y, r_z]
 (9 entries in 3-D, [r_x, r_y] = 4 in 2-D): each is linear in q, r_a = (s_a ⊗ I) q. The energy
@@ -17,8 +17,8 @@ strain of F J0⁻¹ at finite strain.
 
 ``small_strain_stiffness`` is the prototype's own linear-elastic stiffness ∫ (λ div u_i div u_j +
 2μ ε(u_i):ε(u_j)) dV of the vector fields u_i = s_j e_k (exact integrals of the shape functions), used
-by ``ancfgen check`` as the independent reference for K(q0): it involves no energy expression,
-quadrature rule, table or kernel of the generated element.
+by ``ancfgen check`` (generator/checks_continuum.py) as the independent reference for K(q0): it
+involves no energy expression, quadrature rule, table or kernel of the generated element.
 """
 from __future__ import annotations
 
@@ -433,87 +433,3 @@ def _small_strain_eas(dom, energy: ContinuumEnergy, subs: dict, grads, lam, mu, 
 def _section_integral(dom, expr, geo: dict):
     """∫_A expr dA (times the thickness in 2-D) as a function of x, exact, at the geometry values."""
     return sp.expand(sp.sympify(dom.integrate_section(expr)).xreplace(geo))
-
-
-def prototype_stiffness(s) -> np.ndarray:
-    """small_strain_stiffness of the check subject ``s`` at its parameter values, derived once per subject:
-    the linear_continuum and frequencies checks both compare with it, and it is most of their time."""
-    if "small_strain_stiffness" not in s.cache:
-        s.cache["small_strain_stiffness"] = small_strain_stiffness(s.proto, s.spec.energy, s.subs)
-    return s.cache["small_strain_stiffness"]
-
-
-def _numeric_domain(dom, subs: dict):
-    """∫ · dV over the body with the geometry at its values (exact rationals, then a float)."""
-    geo = {g: subs[g] for g in dom.geometry}
-
-    def integrate(expr):
-        return sp.sympify(dom.integrate(sp.expand(expr))).xreplace(geo)
-    return integrate
-
-
-def check_linear_continuum(s) -> list:
-    """``ancfgen check`` for a continuum element: K(q0) against the prototype's small-strain stiffness
-    (the transverse/in-plane split of the thin elements does not apply: C couples the components)."""
-    from .check import TOLERANCES, Check, _judge, _rel
-    energy = s.spec.energy
-    Kref = prototype_stiffness(s)
-    val = _rel(s.K0, Kref)
-    opts = []
-    if energy.poisson == "split":
-        opts.append("Poisson split: a0 over the volume, a − a0 on the centre line × section area")
-    if energy.shear_factor != 1:
-        opts.append(f"transverse shear moduli × k = {sp.sympify(energy.shear_factor)}")
-    if energy.shear_order is not None:
-        opts.append(f"transverse shear with {energy.shear_order}-point Gauss–Legendre along x")
-    if getattr(energy, "thickness", "full") == "eas":
-        opts.append("thickness EAS: the z-linear strain part with the plane-stress form (σ_zz condensed)")
-    kron = _kron_distance(s.K0, s.m)
-    na = ("not applicable to a continuum element: r has no transverse component, and its stiffness couples "
-          "the components through C; K(q0) is compared as a whole (linear_continuum)")
-    return [
-        Check("linear_transverse", "transverse block of K(q0) equals K_FEM ⊗ (transverse unit vector)", "skip",
-              detail=na),
-        Check("linear_inplane", "in-plane block of K(q0) equals the axial/membrane stiffness", "skip", detail=na),
-        _judge("linear_continuum", "K(q0) equals the prototype's small-strain stiffness ∫(λ div u div v + 2μ ε:ε) dV",
-               val, TOLERANCES["linear_transverse"], "relative max difference",
-               f"exact integrals of the prototype's shape functions{''.join('; ' + o for o in opts)}; "
-               f"distance of K(q0) from the nearest "
-               f"K_scalar ⊗ I_{s.m}: {kron:.3g} (relative), so it is not of that form"),
-    ]
-
-
-def _kron_distance(K: np.ndarray, m: int) -> float:
-    """Relative distance of K from the nearest K_s ⊗ I_m (K_s = the mean of the diagonal blocks)."""
-    from .check import _rel
-    Ks = sum(K[k::m, k::m] for k in range(m)) / m
-    return _rel(K, np.kron(Ks, np.eye(m)))
-
-
-def check_frequencies_continuum(s) -> list:
-    """Small-vibration frequencies about the reference of one element with its x = 0 nodes clamped:
-    the ANCF kernels (K(q0), the mass kernel) against the prototype (small-strain stiffness, ρ ∫ s sᵀ ⊗ I
-    by exact integrals)."""
-    import scipy.linalg as sla
-
-    from .check import TOLERANCES, _judge
-    m, proto = s.m, s.proto
-    Kref = prototype_stiffness(s)
-    rho = sp.sympify(s.spec.energy.density).xreplace(s.subs)
-    dom_num = _numeric_domain(proto.domain, s.subs)
-    sf = [sp.sympify(f).xreplace(s.subs) for f in proto.shape_functions]
-    Ms = np.array([[float(rho * dom_num(a * b)) for b in sf] for a in sf])
-    Mref = np.kron(Ms, np.eye(m))
-    M = s.element.mass(s.par)[0]
-    x = proto.domain.coordinates[0]
-    clamped = {j for j, d in enumerate(proto.dofs) if sp.sympify(proto.nodes[d.node][x]) == 0}
-    free = [j * m + k for j in range(len(proto.dofs)) if j not in clamped for k in range(m)]
-    ix = np.ix_(free, free)
-    w2 = sla.eigh(s.K0[ix], M[ix], eigvals_only=True)
-    w2ref = sla.eigh(Kref[ix], Mref[ix], eigvals_only=True)
-    w, wref = np.sqrt(np.clip(w2, 0, None)), np.sqrt(np.clip(w2ref, 0, None))
-    rel = float(np.max(np.abs(w - wref) / wref))
-    low = ", ".join(f"{v:.6g}" for v in wref[:4])
-    return [_judge("frequencies", "natural frequencies: ANCF element equals the continuum prototype", rel,
-                   TOLERANCES["frequencies"], "max relative difference",
-                   f"one element, nodes at x = 0 clamped, all {len(free)} modes; lowest ω = {low}")]

@@ -7,7 +7,7 @@ another sympy release may order the CSE temporaries or print terms differently. 
 - otherwise the files are compared with the version strings normalised, and where their text
   still differs, what matters is compared numerically: the shipped compiled kernels and the
   re-generated ones, compiled, are both evaluated against the pre-CSE formulas derived by the
-  running sympy (``check.check_reference``: energy, force, Jacobian, measures, mass and load,
+  running sympy (``checks_kernels.check_reference``: energy, force, Jacobian, measures, mass and load,
   shape functions at the reference and at random large deformations). Two kernel sets that each
   equal the same formulas to ``TOLERANCES["reference"]`` agree with each other to twice that.
 """
@@ -66,7 +66,8 @@ def compare_numerically(g: Generated, folder: Path, seed: int = 1) -> tuple[floa
 
     from ancfgen.runtime.element import Element
 
-    from .check import Subject, check_reference, prepare, random_states
+    from .check_framework import Subject, prepare, random_states
+    from .checks_kernels import check_reference
     from .emit import publish
     from .reference import ReferenceElement
     ref = ReferenceElement(g.derivation)
@@ -91,7 +92,7 @@ def compare_generated(g: Generated, folder: Path, cse: str = "sympy", seed: int 
     """Compare the in-memory generation ``g`` with the element folder ``folder`` (module doc)."""
     import sympy
 
-    from .check import TOLERANCES
+    from .check_framework import TOLERANCES
     name = g.spec.name
     files = g.rendered.files
     if not (folder / "manifest.json").is_file():

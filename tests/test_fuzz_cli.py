@@ -12,7 +12,7 @@ from pathlib import Path
 
 from hypothesis import given, strategies as st
 
-from ancfgen.generator import check, pipeline
+from ancfgen.generator import check_cli, pipeline
 from ancfgen.generator.cli import main
 from fuzz_support import FUZZ
 
@@ -34,7 +34,7 @@ def test_random_command_lines(tmp_path_factory, monkeypatch, cmd, rest):
     (work / "cwd").mkdir()
     monkeypatch.chdir(work / "cwd")
     monkeypatch.setattr(pipeline, "generate_many", lambda jobs, *a, **k: [])
-    monkeypatch.setattr(check, "run_checks", lambda *a, **k: [], raising=False)
+    monkeypatch.setattr(check_cli, "run_checks", lambda *a, **k: [])  # where the command line looks it up
     # the interpreter's own stream error handlers: stdout strict, stderr backslashreplace
     out = io.TextIOWrapper(io.BytesIO(), encoding="utf-8", errors="strict")
     errs = io.TextIOWrapper(io.BytesIO(), encoding="utf-8", errors="backslashreplace")
