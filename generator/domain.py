@@ -3,18 +3,19 @@
 A domain maps reference coordinates (ξ ∈ [0, 1] for an interval; (ξ, η) ∈ [0, 1]² for a
 rectangle) to material coordinates of the stress-free reference (x = Lξ; x = aξ, y = bη). Shape
 functions are written in material coordinates, so derivatives ∂/∂x, ∂/∂y are plain sympy
-derivatives and quadrature points are expressions in the geometry parameters.
+derivatives and quadrature points are expressions in the geometry parameters. The exact sparse
+polynomial arithmetic under the integrals is in polynomials.py.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
 import sympy as sp
 from sympy.integrals.quadrature import gauss_legendre
 from sympy.polys.domains import QQ
-from sympy.polys.rings import ring
+
+from .polynomials import BITS, MASK, NotLaurent, PackedPolynomials, laurent_poly, monomial, pmul, ppow, psum
 
 x, y = sp.symbols("x y", real=True)
 
@@ -118,45 +119,6 @@ class Interval(Domain):
         return f"Interval(L={self.L})"
 
 
-class _NotLaurent(Exception):
-    pass
-
-
-@lru_cache(maxsize=None)
-def _laurent_ring(syms: tuple):
-    """Sparse polynomial ring over QQ in x, y, the symbols and their inverses."""
-    inv = tuple(sp.Dummy(f"inv_{s.name}") for s in syms)
-    R, *_ = ring((x, y) + syms + inv, QQ)
-    return R
-
-
-@lru_cache(maxsize=8192)
-def _laurent_poly(expr: sp.Expr, syms: tuple):
-    """expr as a sparse polynomial in x, y, syms and 1/syms (raises _NotLaurent otherwise), built
-    bottom-up so that shared factors (shape-function derivatives) are converted once."""
-    R = _laurent_ring(syms)
-    if expr.is_Add or expr.is_Mul:
-        parts = [_laurent_poly(t, syms) for t in expr.args]
-        out = parts[0]
-        for q in parts[1:]:
-            out = out + q if expr.is_Add else out * q
-        return out
-    if expr.is_Rational:
-        return R(QQ(int(expr.p), int(expr.q)))
-    if expr.is_Symbol:
-        if expr in (x, y):
-            return R.gens[(x, y).index(expr)]
-        if expr in syms:
-            return R.gens[2 + syms.index(expr)]
-    if expr.is_Pow and expr.exp.is_Integer:
-        n = int(expr.exp)
-        if n > 0:
-            return _laurent_poly(expr.base, syms) ** n
-        if expr.base in syms:
-            return R.gens[2 + len(syms) + syms.index(expr.base)] ** (-n)
-    raise _NotLaurent(expr)
-
-
 class Rectangle(Domain):
     """0 ≤ x ≤ a, 0 ≤ y ≤ b, reference ξ = x/a, η = y/b."""
 
@@ -178,8 +140,8 @@ class Rectangle(Domain):
         syms = tuple(sorted((expr.free_symbols - {x, y}) | {self.a, self.b} | set(self.indicators),
                             key=lambda s: s.name))
         try:
-            p = _laurent_poly(expr, syms)
-        except _NotLaurent:
+            p = laurent_poly(expr, (x, y), syms)
+        except NotLaurent:
             return self._integrate_fallback(expr)
         n, ia, ib = len(syms), syms.index(self.a), syms.index(self.b)
         acc: dict[tuple[int, ...], object] = {}  # net exponents of syms → QQ coefficient
@@ -235,6 +197,10 @@ TRIANGLE_D = sp.Symbol("Delta", positive=True)  # Δ = 2A (twice the signed area
 TRIANGLE_LSQ = sp.symbols("lsq_1 lsq_2 lsq_3", positive=True)  # l_i² = b_i² + c_i²
 TRIANGLE_L = sp.symbols("l_1 l_2 l_3", positive=True)  # l_i = √(l_i²), length of edge i
 TRIANGLE_MU = sp.symbols("mu_1 mu_2 mu_3", real=True)  # μ_i = (l_k² − l_j²)/l_i² (Specht)
+
+# Exact sparse polynomials of the triangle's integrals, point values and zero tests: the area
+# coordinates take slots 0–2 (their exponents are read directly below), any other symbol the next.
+_PACKED = PackedPolynomials(AREA_COORDINATES)
 
 # Symmetric quadrature rules on the triangle, as orbits in area coordinates with weights normalised
 # to Σ w = 1 (∫ f dA ≈ A Σ_p w_p f(p)). '3': the centroid; '21' (a, w): the 3 points (a, a, 1 − 2a);
@@ -296,172 +262,6 @@ def triangle_rule(order: int) -> tuple[tuple[tuple[sp.Float, sp.Float, sp.Float]
             c = sp.Float(1 - a - b, QUAD_DIGITS)
             out += [(p, w) for p in itertools.permutations((a, b, c))]
     return tuple(out)
-
-
-
-# ---- exact sparse polynomials for the triangle (integrals and quadrature-point values)
-# Polynomials in the area coordinates, the triangle constants, any other symbols and the inverses of
-# symbols, with integer coefficients over one common denominator. A monomial is one Python integer:
-# 8 bits per variable slot (slots 0–2: L1, L2, L3), so multiplying monomials is adding integers.
-# sympy's ring arithmetic does the same ~10× slower; the Specht element's 4 × 81 stiffness integrals
-# are the hot spot of its generation.
-_BITS = 8
-_MASK = (1 << _BITS) - 1
-_SLOT: dict = {L1: 0, L2: 1, L3: 2}  # symbol or ("inv", symbol) → slot
-_SLOT_KEY: list = [L1, L2, L3]
-
-
-def _slot(key) -> int:
-    k = _SLOT.get(key)
-    if k is None:
-        k = _SLOT[key] = len(_SLOT_KEY)
-        _SLOT_KEY.append(key)
-    return k
-
-
-def _padd(p, q):
-    (tp, dp), (tq, dq) = p, q
-    den = dp * dq // math.gcd(dp, dq)
-    fp, fq = den // dp, den // dq
-    out = {e: c * fp for e, c in tp.items()} if fp != 1 else dict(tp)
-    get = out.get
-    for e, c in tq.items():
-        out[e] = get(e, 0) + c * fq
-    return _pnorm({e: c for e, c in out.items() if c}, den)
-
-
-def _psum(parts):
-    """Σ parts in one pass over a common denominator (adding them pairwise with _padd copies the
-    growing sum each time: quadratic, most of a triangle's completeness check)."""
-    den = 1
-    for _, d in parts:
-        den = den * d // math.gcd(den, d)
-    out: dict[int, int] = {}
-    get = out.get
-    for tp, dp in parts:
-        f = den // dp
-        for e, c in tp.items():
-            out[e] = get(e, 0) + c * f
-    return _pnorm({e: c for e, c in out.items() if c}, den)
-
-
-def _pmul(p, q):
-    (tp, dp), (tq, dq) = p, q
-    if len(tp) < len(tq):
-        tp, tq = tq, tp
-    out: dict[int, int] = {}
-    get = out.get
-    for e2, c2 in tq.items():
-        for e1, c1 in tp.items():
-            k = e1 + e2
-            out[k] = get(k, 0) + c1 * c2
-    return _pnorm({e: c for e, c in out.items() if c}, dp * dq)
-
-
-def _pnorm(terms, den):
-    g = den
-    for c in terms.values():
-        g = math.gcd(g, c)
-        if g == 1:
-            break
-    if g != 1:
-        terms = {e: c // g for e, c in terms.items()}
-        den //= g
-    return terms, den
-
-
-def _ppow(p, n):
-    out = ({0: 1}, 1)
-    while n:
-        if n & 1:
-            out = _pmul(out, p)
-        n >>= 1
-        if n:
-            p = _pmul(p, p)
-    return out
-
-
-_POLY_CACHE: dict = {}
-
-
-def _to_poly(expr: sp.Expr):
-    """expr as an exact sparse polynomial (raises _NotLaurent for anything else); cached by expression."""
-    hit = _POLY_CACHE.get(expr)
-    if hit is not None:
-        return hit
-    if expr.is_Add or expr.is_Mul:
-        parts = [_to_poly(t) for t in expr.args]
-        out = parts[0]
-        for q in parts[1:]:
-            out = _padd(out, q) if expr.is_Add else _pmul(out, q)
-    elif expr.is_Rational:
-        out = ({0: int(expr.p)}, int(expr.q)) if expr.p else ({}, 1)
-    elif expr.is_Symbol:
-        out = ({1 << (_BITS * _slot(expr)): 1}, 1)
-    elif expr.is_Pow and expr.exp.is_Integer and (expr.exp > 0 or expr.base.is_Symbol):
-        n = int(expr.exp)
-        if n > 0:
-            out = _ppow(_to_poly(expr.base), n)
-        else:
-            out = ({(-n) << (_BITS * _slot(("inv", expr.base))): 1}, 1)
-    else:
-        raise _NotLaurent(expr)
-    if len(_POLY_CACHE) > 200000:
-        _POLY_CACHE.clear()
-    _POLY_CACHE[expr] = out
-    return out
-
-
-@lru_cache(maxsize=65536)
-def _net_exponents(rest: int) -> tuple:
-    """((symbol, net exponent), …) of the non-area-coordinate slots packed in ``rest`` (slot 3 at bit 0),
-    s·(1/s) cancelled, sorted by name."""
-    net: dict = {}
-    k = 3
-    while rest:
-        e = rest & _MASK
-        if e:
-            key = _SLOT_KEY[k]
-            sym, sign = (key[1], -1) if isinstance(key, tuple) else (key, 1)
-            net[sym] = net.get(sym, 0) + sign * e
-        rest >>= _BITS
-        k += 1
-    return tuple(sorted(((s, e) for s, e in net.items() if e), key=lambda kv: kv[0].name))
-
-
-@lru_cache(maxsize=65536)
-def _monomial(net: tuple) -> sp.Expr:
-    return sp.Mul(*[s ** e for s, e in net])
-
-
-def _term(c: sp.Expr, mono: sp.Expr) -> sp.Expr:
-    """c·mono for a number c and a monomial, built directly (the canonical Mul: number first, then the
-    monomial's sorted factors) instead of through Mul.flatten, the hot spot of the Specht integrals."""
-    if mono == 1 or c == 1:
-        return c * mono
-    args = mono.args if mono.is_Mul else (mono,)
-    return sp.Mul._from_args((c,) + args)
-
-
-def _from_rest(acc: dict, make) -> sp.Expr:
-    """Σ over packed monomials with coefficients make(v); the common monomial factor is taken out
-    (Δ⁻² × (…) instead of a Δ⁻² in every term)."""
-    merged: dict = {}
-    for rest, v in acc.items():
-        key = _net_exponents(rest)
-        merged[key] = merged.get(key, 0) + v
-    terms = [(dict(k), make(v)) for k, v in merged.items() if v != 0]
-    terms = [(k, c) for k, c in terms if c != 0]
-    if not terms:
-        return sp.Integer(0)
-    syms = set().union(*[set(k) for k, _ in terms])
-    common = {s: min(k.get(s, 0) for k, _ in terms) for s in syms}
-    common = {s: e for s, e in common.items() if e}
-    order = sorted(syms, key=lambda s: s.name)
-    body = sp.Add(*[_term(c, _monomial(tuple((s, k.get(s, 0) - common.get(s, 0)) for s in order
-                                             if k.get(s, 0) != common.get(s, 0))))
-                    for k, c in terms])
-    return _monomial(tuple(sorted(common.items(), key=lambda kv: kv[0].name))) * body
 
 
 class Triangle(Domain):
@@ -586,27 +386,28 @@ class Triangle(Domain):
         e = e.replace(lambda t: t.is_Pow and t.base in self.lsq and t.exp.is_Rational and t.exp.q == 2,
                       lambda t: self.l[self.lsq.index(t.base)] ** int(t.exp.p))
         try:
-            terms, den = _to_poly(sp.sympify(e))
-        except _NotLaurent:
+            terms, den = _PACKED.to_poly(sp.sympify(e))
+        except NotLaurent:
             return sp.cancel(sp.expand(e))
         decoded = []
         for ex, cf in terms.items():
-            net = dict(_net_exponents(ex >> 3 * _BITS))
+            net = dict(_PACKED.net_exponents(ex >> 3 * BITS))
             for k, L in enumerate(AREA_COORDINATES):
-                if (ex >> k * _BITS) & _MASK:
-                    net[L] = (ex >> k * _BITS) & _MASK
+                if (ex >> k * BITS) & MASK:
+                    net[L] = (ex >> k * BITS) & MASK
             decoded.append((net, cf))
         shift = {}
         for net, _ in decoded:
             for sym, k in net.items():
                 shift[sym] = min(shift.get(sym, 0), k)
         lsq_of = {L: q for L, q in zip(self.l, self.lsq)}
-        subst = {self.D: _to_poly(self.values[self.D]), **{q: _to_poly(self.values[q]) for q in self.lsq}}
+        subst = {self.D: _PACKED.to_poly(self.values[self.D]),
+                 **{q: _PACKED.to_poly(self.values[q]) for q in self.lsq}}
         powers: dict = {}
 
         def power(sym, k):  # the same few powers recur in every term
             if (sym, k) not in powers:
-                powers[sym, k] = _ppow(subst[sym], k)
+                powers[sym, k] = ppow(subst[sym], k)
             return powers[sym, k]
 
         parts = []
@@ -617,20 +418,20 @@ class Triangle(Domain):
                 if not k:
                     continue
                 if sym in lsq_of:
-                    part = _pmul(part, power(lsq_of[sym], k // 2))
+                    part = pmul(part, power(lsq_of[sym], k // 2))
                     k %= 2
                     if not k:
                         continue
                 base = subst.get(sym)
-                part = _pmul(part, power(sym, k) if base is not None else _to_poly(sym ** k))
+                part = pmul(part, power(sym, k) if base is not None else _PACKED.to_poly(sym ** k))
             parts.append(part)
-        total = _psum(parts)
+        total = psum(parts)
         if not total[0]:
             return sp.Integer(0)
         ex, cf = next(iter(total[0].items()))
-        lv = [(ex >> k * _BITS) & _MASK for k in range(3)]
+        lv = [(ex >> k * BITS) & MASK for k in range(3)]
         return sp.Rational(cf, total[1]) * sp.Mul(*[L ** k for L, k in zip(AREA_COORDINATES, lv)]) \
-            * _monomial(_net_exponents(ex >> 3 * _BITS))
+            * monomial(_PACKED.net_exponents(ex >> 3 * BITS))
 
     def polynomial_degree(self, expr: sp.Expr) -> int:
         """Total degree in the area coordinates (L1 eliminated), what a rule of that degree integrates."""
@@ -675,8 +476,8 @@ class Triangle(Domain):
             lv[missing[0]] = 1 - sum(lv.values())
         expr = self._no_xy(expr)
         try:
-            terms, den = _to_poly(expr)
-        except _NotLaurent:
+            terms, den = _PACKED.to_poly(expr)
+        except NotLaurent:
             return sp.expand(expr.xreplace(lv))
         import mpmath
         with mpmath.workdps(QUAD_DIGITS + 10):
@@ -684,12 +485,12 @@ class Triangle(Domain):
                   for L in AREA_COORDINATES]
             acc: dict = {}
             for e, cf in terms.items():
-                v = mpmath.mpf(cf) / den * lm[0] ** (e & _MASK) * lm[1] ** ((e >> _BITS) & _MASK) \
-                    * lm[2] ** ((e >> 2 * _BITS) & _MASK)
-                rest = e >> 3 * _BITS
+                v = mpmath.mpf(cf) / den * lm[0] ** (e & MASK) * lm[1] ** ((e >> BITS) & MASK) \
+                    * lm[2] ** ((e >> 2 * BITS) & MASK)
+                rest = e >> 3 * BITS
                 acc[rest] = acc.get(rest, 0) + v
             tiny = mpmath.mpf(10) ** -24
-            return _from_rest(acc, lambda v: sp.Float(v, QUAD_DIGITS) if abs(v) > tiny else 0)
+            return _PACKED.from_rest(acc, lambda v: sp.Float(v, QUAD_DIGITS) if abs(v) > tiny else 0)
 
     def integrate(self, expr):
         """Exact ∫ expr dA over the triangle, in the constants (see the class docstring)."""
@@ -699,24 +500,24 @@ class Triangle(Domain):
             return hit
         e = self._no_xy(expr)
         try:
-            terms, den = _to_poly(e)
-        except _NotLaurent:  # e.g. square roots of vertex coordinates: resolve and integrate with sympy
+            terms, den = _PACKED.to_poly(e)
+        except NotLaurent:  # e.g. square roots of vertex coordinates: resolve and integrate with sympy
             poly = sp.Poly(sp.expand(self.resolve(e)), *AREA_COORDINATES)
             out = self.D * sum((coef * sp.factorial(a) * sp.factorial(b) * sp.factorial(c) / sp.factorial(a + b + c + 2)
                                 for (a, b, c), coef in poly.terms()), sp.Integer(0))
             self._integrals[expr] = out
             return out
-        degs = [(e & _MASK, (e >> _BITS) & _MASK, (e >> 2 * _BITS) & _MASK) for e in terms]
+        degs = [(e & MASK, (e >> BITS) & MASK, (e >> 2 * BITS) & MASK) for e in terms]
         top = max((a + b + c for a, b, c in degs), default=0) + 2
         fact = [1]
         for k in range(1, top + 1):
             fact.append(fact[-1] * k)
         acc: dict = {}
         for (e, cf), (a, b, c) in zip(terms.items(), degs):
-            rest = e >> 3 * _BITS
+            rest = e >> 3 * BITS
             acc[rest] = acc.get(rest, 0) + cf * fact[a] * fact[b] * fact[c] * (fact[top] // fact[a + b + c + 2])
         scale = den * fact[top]
-        out = self.D * _from_rest(acc, lambda v: sp.Rational(v, scale))
+        out = self.D * _PACKED.from_rest(acc, lambda v: sp.Rational(v, scale))
         self._integrals[expr] = out
         return out
 
