@@ -1,4 +1,4 @@
-"""The kernel cache loads only what this user built (runtime/kernels/compile.py, "Trust").
+"""The kernel cache loads only what this user built (runtime/kernels/cache.py, "Trust").
 
 A planted entry (COMPLETE + .so, with a correct SHA-256: the key is predictable) used to be loaded
 and run; a truncated .so with a recomputed COMPLETE killed the process with a bus error."""
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from ancfgen.runtime import compile as cc
+from ancfgen.runtime.kernels import cache
 from ancfgen.runtime.compile import CacheError, load_module
 from test_cache import CDEF, SOURCE, check_lib, entries, run_child
 
@@ -23,8 +23,8 @@ from test_cache import CDEF, SOURCE, check_lib, entries, run_child
 @pytest.fixture(autouse=True)
 def _fresh_roots(monkeypatch, tmp_path):
     # roots are checked once per process; every test starts unchecked, with its own fallback dir
-    monkeypatch.setattr(cc, "_ROOTS", {})
-    monkeypatch.setattr(cc, "_fallback_root", lambda: tmp_path / "private-fallback")
+    monkeypatch.setattr(cache, "_ROOTS", {})
+    monkeypatch.setattr(cache, "_fallback_root", lambda: tmp_path / "private-fallback")
 
 
 @pytest.fixture(scope="module")

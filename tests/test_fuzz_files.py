@@ -3,7 +3,7 @@ cache entries, with random byte flips, truncations and JSON value changes.
 
 Element folders: loading and one kernel call either work (the damage hit only free text such as
 a description) or raise an AncfgenError (ElementNotFoundError / ElementIntegrityError / ...).
-Cache entries: the loader's check (compile._try_load) either refuses the entry with a reason, or
+Cache entries: the loader's check (cache._try_load) either refuses the entry with a reason, or
 the damage did not touch what it verifies; it never maps a damaged .so (which could kill the
 process). The cache fuzz calls the check directly, so that a refused entry is not rebuilt 2000
 times (rebuilding is tested in test_cache.py / test_cache_trust.py)."""
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from hypothesis import given, strategies as st
 
-from ancfgen.runtime import compile as cc
+from ancfgen.runtime.kernels import cache
 from ancfgen.runtime.element import Element
 from ancfgen.runtime.errors import AncfgenError
 from fuzz_support import FUZZ, assert_clear_message
@@ -135,7 +135,7 @@ def test_damaged_cache_entries_are_refused(tmp_path_factory, cache_template, tar
     p.write_bytes(bytes(data))
     os.chmod(p, 0o600 if target == ".signing-key" else 0o644)
     key = entry.name
-    module, problem = cc._try_load(entry, f"_ancfgen_kadd_{key[:16]}", key, cc._trust_secret(root))
+    module, problem = cache._try_load(entry, f"_ancfgen_kadd_{key[:16]}", key, cache._trust_secret(root))
     if module is not None:  # only when the damage changed no field the loader verifies:
         assert target == "COMPLETE" and bytes(data).decode("latin-1").split() == original.decode().split(), data
         return
