@@ -362,7 +362,7 @@ def _shell_uses(source: str) -> list[str]:
 
 def test_no_shell_in_generator_runtime_or_the_compiler_spawn():
     import setuptools._distutils.spawn as spawn
-    files = sorted((ROOT / "generator").glob("*.py")) + sorted((ROOT / "runtime").glob("*.py"))
+    files = sorted((ROOT / "generator").rglob("*.py")) + sorted((ROOT / "runtime").rglob("*.py"))
     bad = {str(p.relative_to(ROOT)): u for p in files if (u := _shell_uses(p.read_text(encoding="utf-8")))}
     assert not bad, bad
     assert not _shell_uses(inspect.getsource(spawn))  # what cffi's build uses to start the compiler

@@ -120,3 +120,9 @@ def test_old_module_paths_are_the_moved_modules():
             "print(a is b, native is n, plot.__name__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["True", "True", "ancfgen.runtime.output.plot"]
+
+
+def test_runtime_modules_are_at_most_600_lines():
+    long = {str(p.relative_to(RUNTIME)): n for p in RUNTIME.rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 600}
+    assert not long, long
