@@ -10,11 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ancfgen import Model, add_beam_line, natural_frequencies
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.eigen import natural_frequencies
-from ancfgen.runtime.mesh import add_beam_line
-from ancfgen.runtime.model import Model
 
 L, E, RHO, B, H = 1.0, 2.1e11, 7850.0, 0.01, 0.01
 A, I = B * H, B * H**3 / 12
@@ -46,7 +44,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
         rows.append(Row(f"cantilever n={n}: mode {k + 1} vs Hermite FEM on the same mesh", f[k], fem[k], 0.0, "Hz",
                         "linearisation identity", 1e-9))
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         plot.mode_shapes(s, modes, Path(out) / "cantilever_modes.png", 4, title=f"cantilever modes (n = {n})")
     return rows
 

@@ -10,11 +10,9 @@ from __future__ import annotations
 from pathlib import Path
 
 
+from ancfgen import Model, add_beam_line, solve_static
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.mesh import add_beam_line
-from ancfgen.runtime.model import Model
-from ancfgen.runtime.static import solve_static
 
 # L = 1 m steel strip, 10 × 10 mm
 L, E, RHO, B, H = 1.0, 2.1e11, 7850.0, 0.01, 0.01
@@ -61,7 +59,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
         states.append(r.q)
         labels.append(f"qL³/EI = {qk * factor:.2f}")
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         plot.deformed_shapes(s, states, labels, Path(out) / "cantilever_gravity.png",
                              "cantilever under gravity (h = 1 mm steel strip)")
     return rows

@@ -11,11 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ancfgen import Model, add_beam_line, solve_static
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.mesh import add_beam_line
-from ancfgen.runtime.model import Model
-from ancfgen.runtime.static import solve_static
 
 L, E, B, H = 1.0, 2.1e11, 0.01, 0.01
 A, I = B * H, B * H**3 / 12
@@ -59,7 +57,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
     rows.append(Row(f"elastica PL²/EI = 10: convergence rate of the tip deflection (n = {ns[0]}…{ns[-1]})", -rate, 4.0,
                     0.0, "", "errors " + ", ".join(f"{e:.1e}" for e in errs)))
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         plot.deformed_shapes(s, states, labels, Path(out) / "elastica.png", "tip-loaded cantilever (n = 32)")
         plot.xy(np.array(ns), {"|δ − δ_ref| / L": np.array(errs)}, Path(out) / "elastica_convergence.png",
                 "elements n", "tip deflection error", "elastica PL²/EI = 10: mesh convergence", loglog=True,

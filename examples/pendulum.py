@@ -10,10 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ancfgen import Model, add_beam_line, integrate
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.dynamic import integrate
-from ancfgen.runtime.mesh import add_beam_line
-from ancfgen.runtime.model import Model
 
 L, A, I, E, RHO = 1.2, 0.0018, 1.215e-8, 0.7e6, 5540.0
 
@@ -54,7 +52,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
                     float(tips[-2][0]), 0.0, "m", "reference: the previous refinement; change "
                     + " → ".join(f"{d:.1e}" for d in diffs)))
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         s, r = results[-1]
         plot.energies(r, Path(out) / "pendulum_energy.png", f"flexible pendulum n = {n}, h = {hs[-1]:g}, ρ∞ = 1")
         plot.time_history(r.t, {"tip x": r.outputs[:, 0], "tip y": r.outputs[:, 1]}, Path(out) / "pendulum_tip.png",
@@ -64,11 +62,11 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
         # the motion itself: every coordinate every 20 ms, as a GIF and as a ParaView time series
         s, _ = pendulum(n)
         r = integrate(s, 1.0, 2e-3, rho_inf=1.0, outputs=range(s.n), save_every=10)
-        from ancfgen.runtime.post import states
+        from ancfgen import states
         plot.animate(s, states(s, r), r.t, Path(out) / "pendulum.gif", f"flexible pendulum n = {n}", fps=15)
         try:
-            from ancfgen.runtime.vtk import write_pvd
-            write_pvd(s, r, Path(out) / "pendulum_paraview", "pendulum")
+            from ancfgen import vtk
+            vtk.write_pvd(s, r, Path(out) / "pendulum_paraview", "pendulum")
         except ImportError:
             pass  # meshio ([vtk] extra) not installed: no ParaView files
     return rows

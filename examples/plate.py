@@ -14,12 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ancfgen import Model, add_plate_rectangle, natural_frequencies, solve_static, support_edge
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.eigen import natural_frequencies
-from ancfgen.runtime.model import Model
-from ancfgen.runtime.plate import add_plate_rectangle, support_edge
-from ancfgen.runtime.static import solve_static
 
 E, NU, H, RHO, A = 2.1e11, 0.3, 0.01, 7850.0, 1.0
 D = E * H**3 / (12 * (1 - NU**2))
@@ -71,7 +68,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
     rows.append(Row(f"bfs_plate {n}×{n}, uniform pressure 1 kPa: centre deflection", w,
                     ref.ss_plate_center_deflection_uniform(1e3, A, D), t.elapsed, "m", "Navier series", 1e-3))
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         plot.xy(np.array(ns), {k: np.array(v) for k, v in curves.items()}, Path(out) / "plate_convergence.png",
                 "elements per side", "|λ₁₁/2π² − 1|", "simply supported square: first frequency", loglog=True,
                 slopes=(-4, -2))

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ancfgen import integrate
 from ancfgen.examples._report import Row, print_table, timed
 from ancfgen.examples.pendulum import pendulum
-from ancfgen.runtime.dynamic import integrate
 
 
 def run(out: Path | None = None, quick: bool = False) -> list[Row]:
@@ -42,7 +42,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
                     r.energy_drift() / abs(E0), 0.0, t.elapsed, "", f"E0 = {E0:.4g} J, max |z_tip| = {np.max(np.abs(r.outputs[:, 2])):.3f} m",
                     None))
     if out is not None:
-        from ancfgen.runtime import plot
+        from ancfgen import plot
         plot.time_history(r.t, {"tip x": r.outputs[:, 0], "tip y": r.outputs[:, 1], "tip z": r.outputs[:, 2]},
                           Path(out) / "spatial_cable_tip.png", "spatial cable pendulum: tip position",
                           "tip position [m]")

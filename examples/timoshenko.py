@@ -21,12 +21,9 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_bvp
 
+from ancfgen import Element, Model, load_element, natural_frequencies, solve_static
 from ancfgen.examples import references as ref
 from ancfgen.examples._report import Row, print_table, timed
-from ancfgen.runtime.eigen import natural_frequencies
-from ancfgen.runtime.element import Element, load_element
-from ancfgen.runtime.model import Model
-from ancfgen.runtime.static import solve_static
 
 # Steel, rectangular section b × h with κ = 5/6: Φ_beam = 12EI/(κGA L²) = 2(1 + ν)/κ (h/L)² = 1/8 for a
 # 1 m cantilever with h = 0.2002 m (L/h ≈ 5), so 2 elements need Φ = 4 · 1/8 = 1/2, the built-in.
@@ -146,8 +143,7 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
 
 def _plot(path: Path, system, q, shape, P, section, n) -> None:
     """Deformed centre lines at PL²/EI = 2: na_beam (with shear), planar_beam (no shear), Reissner BVP."""
-    from ancfgen.runtime import plot
-    from ancfgen.runtime.post import beam_polyline
+    from ancfgen import beam_polyline, plot
     plt = plot._plt()
     s_eb, _ = cantilever(load_element("planar_beam"), n, (0.0, -P), **{k: v for k, v in section.items() if k != "kGA"})
     q_eb = solve_static(s_eb, load_steps=4).q

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from ancfgen.runtime.element import load_element
+from ancfgen import load_element
 
 ELEMENTS = ["fp_beam2d_12", "fp_beam2d_12_ecm", "fp_beam3d_18", "fp_beam3d_18_ecm", "fp_beam3d_24", "fp_beam3d_24_ecm",
             "fp_beam3d_27", "fp_beam3d_27_ecm", "fp_beam3d_24_ellipse", "fp_shell_48", "fp_shell_48_eas"]

@@ -11,9 +11,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ancfgen.runtime.body_beam import add_body_beam_line, add_tip_torque
-from ancfgen.runtime.element import load_element
-from ancfgen.runtime.model import Model
+from ancfgen import Model, add_body_beam_line, add_tip_torque, load_element
 
 ELEMENTS = ["fp_beam3d_24", "fp_beam3d_24_ecm", "fp_beam3d_18", "fp_beam3d_18_ecm", "fp_beam3d_27", "fp_beam3d_27_ecm",
             "fp_beam2d_12", "fp_beam2d_12_ecm"]

@@ -22,8 +22,7 @@ import argparse
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from ancfgen.runtime.body_plate import add_body_plate_grid
-from ancfgen.runtime.model import Model
+from ancfgen import Model, add_body_plate_grid
 
 KAPPA = 5 / 6
 

@@ -9,12 +9,7 @@ import sys
 
 from mpi4py import MPI
 
-from ancfgen.runtime.dynamic import integrate
-from ancfgen.runtime.eigen import natural_frequencies
-from ancfgen.runtime.errors import ModelError
-from ancfgen.runtime.model import Model
-from ancfgen.runtime.plate import add_plate_rectangle, clamp_edge
-from ancfgen.runtime.static import solve_static
+from ancfgen import Model, ModelError, add_plate_rectangle, clamp_edge, integrate, natural_frequencies, solve_static
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 16
 a, E, nu, h, rho, g = 1.0, 2.1e11, 0.3, 0.01, 7850.0, 9.81
