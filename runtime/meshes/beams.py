@@ -6,7 +6,7 @@ reference curvature vector and d (shear beams) the unit tangent.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -14,12 +14,17 @@ import numpy as np
 from ..system.validate import show
 from ..errors import ModelError
 from ..model.model import ElementSet, Model
+from .base import BEAM, Ends, load, refuse_other_family
 
 
 @dataclass
-class BeamMesh:
+class BeamMesh(Ends):
+    """A beam along a line or arc (the mesh protocol of ``meshes.base``); ``nodes`` are the element
+    end nodes along the axis, ``first`` / ``last`` its ends."""
+
     nodes: list[int]
     elements: ElementSet
+    model: Model | None = field(default=None, repr=False, compare=False)
 
     @property
     def first(self) -> int:
@@ -54,6 +59,10 @@ def element_vectors(element) -> set[str]:
     return {v for nd in el.node_dofs for v in nd}
 
 
+def _check_beam(element) -> None:
+    refuse_other_family(element, "add_beam_line / add_beam_arc", BEAM, "a centre-line beam element (r with r_x or d)")
+
+
 def _check_n(n: int) -> None:
     if not isinstance(n, (int, np.integer)) or n < 1:
         raise ModelError(f"number of elements n = {show(n)} must be a positive integer")
@@ -61,6 +70,7 @@ def _check_n(n: int) -> None:
 
 def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Sequence[float], **section) -> BeamMesh:
     """n equal beam elements from ``start`` to ``end``."""
+    _check_beam(element)
     _check_n(n)
     a, b = np.asarray(start, float), np.asarray(end, float)
     length = float(np.linalg.norm(b - a))
@@ -77,7 +87,7 @@ def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Se
             vecs["r_x"] = t
         nodes.append(model.add_node(r=r, **vecs))
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
-    return BeamMesh(nodes, model.add_elements(element, conn, L=length / n, **section))
+    return BeamMesh(nodes, model.add_elements(element, conn, L=length / n, **section), model)
 
 
 def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius: float, angle0: float,
@@ -86,6 +96,7 @@ def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius:
 
     In 3D the circle lies in the plane normal to ``axis``; angle 0 points along the plane's first
     direction (x projected onto the plane, or y if the axis is along x)."""
+    _check_beam(element)
     _check_n(n)
     if not np.isfinite(radius) or radius <= 0:
         raise ModelError(f"arc radius {show(radius)} must be > 0")
@@ -115,4 +126,4 @@ def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius:
         nodes.append(model.add_node(r=r, **vecs))
     conn = [(nodes[k], nodes[k + 1]) for k in range(n)]
     L = radius * abs(angle1 - angle0) / n
-    return BeamMesh(nodes, model.add_elements(element, conn, L=L, **section))
+    return BeamMesh(nodes, model.add_elements(element, conn, L=L, **section), model)

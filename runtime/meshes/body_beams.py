@@ -12,6 +12,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import ModelError
+from .base import BODY_BEAM, refuse_other_family
 from .beams import BeamMesh, _check_n
 from ..model.model import Model
 
@@ -41,6 +42,7 @@ def add_body_beam_line(model: Model, element, n: int, start: Sequence[float], en
     volume)."""
     from ..kernels.element import Element, load_element
     el = element if isinstance(element, Element) else load_element(element)
+    refuse_other_family(el, "add_body_beam_line", BODY_BEAM, "a fully parameterised beam")
     _check_n(n)
     if model.m != el.m:
         raise ModelError(f"element {el.name} has m = {el.m}, the model m = {model.m}")
@@ -75,7 +77,7 @@ def add_body_beam_line(model: Model, element, n: int, start: Sequence[float], en
             row[i] = model.add_node(r=r, **{v: ref[v] for v in el.node_dofs[i] if v != "r"})
         conn.append(row)
     nodes = [conn[0][order[0]]] + [row[order[-1]] for row in conn]  # the element end nodes, along the axis
-    return BeamMesh(nodes, model.add_elements(el, conn, L=length / n, b=b, h=h, **section))
+    return BeamMesh(nodes, model.add_elements(el, conn, L=length / n, b=b, h=h, **section), model)
 
 
 def add_tip_torque(model: Model, node: int, torque: float, b: float, h: float) -> None:

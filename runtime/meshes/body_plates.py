@@ -5,26 +5,54 @@ flat stress-free reference); the element parameters are its sides a, b and the t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ModelError
 from ..model.model import ElementSet, Model
+from .base import SHELL, Grid, load, refuse_other_family
 
 
 @dataclass
-class PlateGrid:
+class PlateGrid(Grid):
+    """A rectangle grid of shell elements (the mesh protocol of ``meshes.base``): the same edges,
+    ``node_at`` and boundary conditions as a plate's ``PlateMesh``."""
+
     nodes: np.ndarray  # (ny + 1, nx + 1) node ids, [j, i] at (i·a, j·b)
     elements: ElementSet
+    model: Model | None = field(default=None, repr=False, compare=False)
+    origin: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
+    e1: np.ndarray = field(default_factory=lambda: np.eye(3)[0], repr=False)
+    e2: np.ndarray = field(default_factory=lambda: np.eye(3)[1], repr=False)
+
+    @property
+    def grid(self) -> np.ndarray:
+        return self.nodes
+
+    @property
+    def element_grid(self) -> np.ndarray:
+        """(ny, nx) element indices; ``add_body_plate_grid`` numbers them row by row."""
+        return np.arange(self.nx * self.ny).reshape(self.ny, self.nx)
+
+    def _side(self, p: str, n: int) -> float:
+        return float(self.elements.par[0, self.elements.element.params.index(p)]) * n
+
+    @property
+    def width(self) -> float:
+        return self._side("a", self.nx)
+
+    @property
+    def height(self) -> float:
+        return self._side("b", self.ny)
 
 
 def add_body_plate_grid(model: Model, element, nx: int, ny: int, size_x: float, size_y: float, *, h: float,
                         **section) -> PlateGrid:
     """nx × ny equal rectangular shell elements on [0, size_x] × [0, size_y] in the plane z = 0 of a 3-D model,
     thickness h; nodes get r_x = e1, r_y = e2, r_z = e3. Section data: E, nu, rho (mass per unit volume)."""
-    from ..kernels.element import Element, load_element
-    el = element if isinstance(element, Element) else load_element(element)
+    el = load(element)
+    refuse_other_family(el, "add_body_plate_grid", SHELL, "a shell element")
     if model.m != 3 or el.m != 3:
         raise ModelError("add_body_plate_grid needs a 3-D model and a 3-D shell element")
     for what, n in (("nx", nx), ("ny", ny)):
@@ -42,4 +70,4 @@ def add_body_plate_grid(model: Model, element, nx: int, ny: int, size_x: float, 
                     for j in range(ny + 1)])
     corners = [(int(round(p[0])), int(round(p[1]))) for p in el.node_reference]  # (ξ, η) ∈ {0, 1}²
     conn = [[ids[j + dj, i + di] for di, dj in corners] for j in range(ny) for i in range(nx)]
-    return PlateGrid(ids, model.add_elements(el, conn, a=a, b=b, h=h, **section))
+    return PlateGrid(ids, model.add_elements(el, conn, a=a, b=b, h=h, **section), model)

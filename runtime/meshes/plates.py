@@ -13,7 +13,7 @@ Edge conditions, per edge ('left' x = 0, 'right' x = W, 'bottom' y = 0, 'top' y 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
@@ -21,15 +21,14 @@ import numpy as np
 from ..system.validate import show
 from ..errors import ModelError
 from ..model.model import ElementSet, Model
-
-EDGES = ("left", "right", "bottom", "top")
-_TANGENT = {"left": "r_y", "right": "r_y", "bottom": "r_x", "top": "r_x"}
-# the element edge lying on each plate edge, as (fixed reference coordinate index, value)
-_ELEMENT_EDGE = {"left": (0, 0.0), "right": (0, 1.0), "bottom": (1, 0.0), "top": (1, 1.0)}
+from . import grids
+from .base import PLATE, SIDES as EDGES, Grid, load, refuse_other_family
 
 
 @dataclass
-class PlateMesh:
+class PlateMesh(Grid):
+    """A rectangle grid of plate elements (the mesh protocol of ``meshes.base``)."""
+
     grid: np.ndarray  # (ny + 1, nx + 1) node indices; grid[j, i] at x = i·a, y = j·b
     elements: ElementSet
     element_grid: np.ndarray  # (ny, nx) element indices within the set
@@ -38,42 +37,19 @@ class PlateMesh:
     origin: np.ndarray
     e1: np.ndarray
     e2: np.ndarray
+    model: Model | None = field(default=None, repr=False, compare=False)
 
     @property
-    def nx(self) -> int:
-        return self.grid.shape[1] - 1
-
-    @property
-    def ny(self) -> int:
-        return self.grid.shape[0] - 1
-
-    def edge(self, name: str) -> list[int]:
-        """Nodes of an edge, in increasing x or y."""
-        if name not in EDGES:
-            raise ModelError(f"unknown plate edge {show(name)}; edges are {EDGES}")
-        g = self.grid
-        return [int(k) for k in {"left": g[:, 0], "right": g[:, -1], "bottom": g[0, :], "top": g[-1, :]}[name]]
-
-    def edge_elements(self, name: str) -> list[int]:
-        if name not in EDGES:
-            raise ModelError(f"unknown plate edge {show(name)}; edges are {EDGES}")
-        eg = self.element_grid
-        return [int(k) for k in {"left": eg[:, 0], "right": eg[:, -1], "bottom": eg[0, :], "top": eg[-1, :]}[name]]
-
-    def node_at(self, x: float, y: float) -> int:
-        """The grid node at material coordinates (x, y) (must lie on the grid)."""
-        i, j = x / self.width * self.nx, y / self.height * self.ny
-        if abs(i - round(i)) > 1e-9 or abs(j - round(j)) > 1e-9 or not (0 <= round(i) <= self.nx and 0 <= round(j) <= self.ny):
-            raise ModelError(f"({x}, {y}) is not a node of the {self.nx} × {self.ny} grid")
-        return int(self.grid[round(j), round(i)])
+    def nodes(self) -> np.ndarray:
+        return self.grid
 
 
 def add_plate_rectangle(model: Model, element, nx: int, ny: int, width: float, height: float,
                         origin: Sequence[float] = (0.0, 0.0, 0.0), e1: Sequence[float] = (1.0, 0.0, 0.0),
                         e2: Sequence[float] = (0.0, 1.0, 0.0), **section) -> PlateMesh:
     """An nx × ny mesh of equal rectangular plate elements on a flat W × H reference."""
-    from ..kernels.element import Element, load_element
-    el = element if isinstance(element, Element) else load_element(element)
+    el = load(element)
+    refuse_other_family(el, "add_plate_rectangle", PLATE, "a plate element")
     if el.dim != 2:
         raise ModelError(f"{el.name} is not a plate element (its domain is {el.dim}D)")
     for name, v in (("nx", nx), ("ny", ny)):
@@ -104,41 +80,23 @@ def add_plate_rectangle(model: Model, element, nx: int, ny: int, width: float, h
         for i in range(nx):
             conn.append([grid[j + int(round(eta)), i + int(round(xi))] for xi, eta in corners])
     es = model.add_elements(el, conn, a=a, b=b, **section)
-    return PlateMesh(grid, es, np.arange(nx * ny).reshape(ny, nx), float(width), float(height), o, u, w)
+    return PlateMesh(grid, es, np.arange(nx * ny).reshape(ny, nx), float(width), float(height), o, u, w, model)
 
 
-def clamp_edge(model: Model, mesh: PlateMesh, edge: str) -> None:
-    """Clamped edge: r and every slope vector of its nodes keep their reference values."""
-    for node in mesh.edge(edge):
-        for vec in model.node_vectors[node]:
-            model.fix(node, vec)
+def clamp_edge(model: Model, mesh: Grid, edge: str) -> None:
+    """Clamp an edge of a plate or shell grid: every vector of its nodes keeps its reference value —
+    the one meaning of clamp (``meshes.conditions.clamp``), since along an edge r, both slopes and
+    their tangential derivative r_xy are all determined."""
+    grids.clamp(model, mesh, edge)
 
 
-def support_edge(model: Model, mesh: PlateMesh, edge: str, components: Sequence[int] = (0, 1, 2)) -> None:
-    """Simply supported edge: r and the tangential slope fixed in ``components``; r_n and r_xy free."""
-    for node in mesh.edge(edge):
-        model.fix(node, "r", components)
-        model.fix(node, _TANGENT[edge], components)
+def support_edge(model: Model, mesh: Grid, edge: str, components: Sequence[int] = (0, 1, 2)) -> None:
+    """Simply support an edge (``meshes.conditions.support``): r and the tangential slope fixed in
+    ``components``; r_n and r_xy free (a shell also keeps its director from tilting along the edge)."""
+    grids.support(model, mesh, edge, components)
 
 
-def add_edge_load(model: Model, mesh: PlateMesh, edge: str, p: Sequence[float], points: int = 4) -> None:
-    """A dead line load p (force per unit reference length) along an edge, as consistent nodal loads
-    Q_i = ∫_edge s_i dℓ ⊗ p (Gauss–Legendre with ``points`` points per element edge)."""
-    p = np.asarray(p, float)
-    if p.shape != (model.m,) or not np.all(np.isfinite(p)):
-        raise ModelError(f"edge load {show(p)} must be {model.m} finite components")
-    es = mesh.elements
-    el = es.element
-    fixed_dir, value = _ELEMENT_EDGE[edge]
-    t, wts = np.polynomial.legendre.leggauss(points)
-    t, wts = 0.5 * (t + 1), 0.5 * wts
-    xi = np.zeros((points, 2))
-    xi[:, fixed_dir] = value
-    xi[:, 1 - fixed_dir] = t
-    length_param = el.params.index("b" if fixed_dir == 0 else "a")
-    Q = np.zeros((es.n, el.ndof))
-    for e in mesh.edge_elements(edge):
-        S = el.shape(xi, es.par[e])
-        integral = (wts[:, None] * S).sum(axis=0) * es.par[e, length_param]
-        Q[e] = np.kron(integral, p)
-    model.add_element_forces(es, Q)
+def add_edge_load(model: Model, mesh: Grid, edge: str, p: Sequence[float], points: int = 4) -> None:
+    """A dead line load p (force per unit reference length) along an edge of a plate or shell grid, as
+    consistent nodal loads Q_i = ∫_edge s_i dℓ ⊗ p (Gauss–Legendre with ``points`` points per element edge)."""
+    grids.add_edge_load(model, mesh, edge, p, points)

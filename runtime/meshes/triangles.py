@@ -48,12 +48,17 @@ import numpy as np
 from ..system.validate import show
 from ..errors import ModelError
 from ..model.model import ElementSet, Model
+from .base import SIDES, TRIANGLES, Mesh, load, material, refuse_other_family
 
 PATTERNS = ("right", "left", "crossed")
 
 
 @dataclass
-class TriMesh:
+class TriMesh(Mesh):
+    """A triangle mesh (the mesh protocol of ``meshes.base``). Edges are numbered (``edges``);
+    boundaries are lists of edges, named 'left', 'right', 'bottom', 'top' where the boundary runs
+    along a side of the bounding box (e.g. a ``structured_triangulation``), or by ``name_edges``."""
+
     points: np.ndarray  # (n_points, 2) material coordinates x, y
     triangles: np.ndarray  # (n_el, 3) point indices, counter-clockwise (after re-orientation)
     vertex_nodes: np.ndarray  # (n_points,) model node of each point
@@ -66,6 +71,51 @@ class TriMesh:
     e1: np.ndarray
     e2: np.ndarray
     reoriented: list[int] = field(default_factory=list)  # triangles given clockwise and re-ordered
+    model: Model | None = field(default=None, repr=False, compare=False)
+    named_edges: dict[str, list[int]] = field(default_factory=dict, repr=False)
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """The vertex nodes, one per point (Morley's mid-side nodes: ``edge_nodes``)."""
+        return self.vertex_nodes
+
+    def _side_edges(self, name: str) -> list[int]:
+        lo, hi = self.points.min(axis=0), self.points.max(axis=0)
+        tol = 1e-9 * float(np.max(hi - lo))
+        axis, value = {"left": (0, lo[0]), "right": (0, hi[0]), "bottom": (1, lo[1]), "top": (1, hi[1])}[name]
+        return self.boundary_edges(lambda x, y: np.abs((x, y)[axis] - value) <= tol)
+
+    @property
+    def boundary_names(self) -> tuple[str, ...]:
+        return tuple(n for n in SIDES if self._side_edges(n)) + tuple(self.named_edges)
+
+    def name_edges(self, name: str, edges: Sequence[int] | Callable) -> None:
+        """Name a boundary: a list of edges, or ``where(x, y)`` selecting boundary edges as ``boundary_edges``."""
+        if not isinstance(name, str) or name in SIDES or name == "all":
+            raise ModelError(f"boundary name {show(name)} must be a string other than 'all' and {SIDES}")
+        chosen = self.boundary_edges(edges) if callable(edges) else [int(e) for e in edges]
+        if not chosen or min(chosen) < 0 or max(chosen) >= len(self.edges):
+            raise ModelError(f"boundary {name!r}: {show(edges)} selects no edge, or one outside 0..{len(self.edges) - 1}")
+        self.named_edges[name] = chosen
+
+    def edge_ids(self, name: str) -> list[int]:
+        """The edges of the boundary ``name``."""
+        if name in self.named_edges:
+            return list(self.named_edges[name])
+        if name in SIDES and self._side_edges(name):
+            return self._side_edges(name)
+        raise ModelError(f"unknown boundary {show(name)} of this triangle mesh; its boundaries are "
+                         f"{self.boundary_names} (or give a list of edges)")
+
+    def edge(self, name: str) -> list[int]:
+        """The vertex nodes of the boundary ``name``, ordered along it for the sides of the bounding box."""
+        pts = self.edge_points(self.edge_ids(name))
+        if name in SIDES and name not in self.named_edges:
+            pts = sorted(pts, key=lambda k: self.points[k, 1 if name in ("left", "right") else 0])
+        return [int(self.vertex_nodes[k]) for k in pts]
+
+    def _boundary(self, name: str) -> list[int]:
+        return self.edge(name)
 
 
     def edge_normal(self, edge: int) -> np.ndarray:
@@ -98,8 +148,10 @@ class TriMesh:
         """The point indices of a set of edges, sorted."""
         return sorted({int(p) for e in edges for p in self.edges[e]})
 
-    def node_at(self, x: float, y: float, tol: float = 1e-9) -> int:
-        """The vertex node at material coordinates (x, y)."""
+    def node_at(self, x, y=None, tol: float = 1e-9) -> int:
+        """The vertex node at material coordinates (x, y) (``node_at(x, y)``, ``node_at((x, y))`` or
+        ``node_at(r)``), within tol × the mesh's size."""
+        x, y = material(self.origin, self.e1, self.e2, max(float(np.max(np.ptp(self.points, axis=0))), 1e-300), x, y)
         d = np.hypot(self.points[:, 0] - x, self.points[:, 1] - y)
         k = int(np.argmin(d))
         scale = max(float(np.ptp(self.points[:, 0])), float(np.ptp(self.points[:, 1])), 1e-300)
@@ -192,8 +244,8 @@ def add_triangle_mesh(model: Model, element, points, triangles, origin: Sequence
     indices) of a flat reference in the plane origin + x e1 + y e2. ``section``: the material
     parameters (E, nu, h, rhoh), scalars or per-element arrays; the vertex coordinates (and Morley's
     edge signs) are computed here."""
-    from ..kernels.element import Element, load_element
-    el = element if isinstance(element, Element) else load_element(element)
+    el = load(element)
+    refuse_other_family(el, "add_triangle_mesh", TRIANGLES, "a triangle element")
     geometry = list(el.manifest["geometry"])
     if el.dim != 2 or geometry[:6] != ["x1", "y1", "x2", "y2", "x3", "y3"]:
         raise ModelError(f"{el.name} is not a triangle element (its geometry parameters are {geometry})")
@@ -271,7 +323,7 @@ def add_triangle_mesh(model: Model, element, points, triangles, origin: Sequence
             raise ModelError(f"{el.name}: expected the edge-sign parameters sigma1..3, got {geometry[6:]}")
         par.update({f"sigma{i + 1}": signs[:, i] for i in range(3)})
     es = model.add_elements(el, conn, **par, **section)
-    return TriMesh(pts, tri, vnodes, edges, element_edges, signs, edge_nodes, es, o, u, w, [int(k) for k in cw])
+    return TriMesh(pts, tri, vnodes, edges, element_edges, signs, edge_nodes, es, o, u, w, [int(k) for k in cw], model)
 
 
 def _is_morley(mesh: TriMesh) -> bool:
@@ -310,3 +362,36 @@ def support_edges(model: Model, mesh: TriMesh, edges: Sequence[int], components:
                     raise ModelError(f"edge {e} (points {a}, {b}) is neither parallel to x nor to y: the tangential "
                                      "slope of a slanted edge is a combination of r_x and r_y, which Model.fix cannot "
                                      "prescribe; clamp it, or mesh the boundary along x and y")
+
+
+def add_edge_load(model: Model, mesh: TriMesh, edges: Sequence[int], p: Sequence[float], points: int = 4) -> None:
+    """A dead line load p (force per unit reference length) along boundary edges, as consistent nodal
+    loads Q_i = ∫_edge s_i dℓ ⊗ p of the one triangle each edge belongs to (Gauss–Legendre with
+    ``points`` points; the map from the reference triangle is affine, so dℓ = |edge| dt)."""
+    p = np.asarray(p, float)
+    if p.shape != (model.m,) or not np.all(np.isfinite(p)):
+        raise ModelError(f"edge load {show(p)} must be {model.m} finite components")
+    es = mesh.elements
+    el = es.element
+    owners = {}
+    for e, row in enumerate(mesh.element_edges):
+        for i, k in enumerate(row):
+            owners.setdefault(int(k), []).append((e, i))
+    t, wts = np.polynomial.legendre.leggauss(points)
+    t, wts = 0.5 * (t + 1), 0.5 * wts
+    corner = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])  # the reference vertices (node_reference)
+    loc = ((1, 2), (2, 0), (0, 1))  # local edge i runs between local vertices j, k
+    Q = np.zeros((es.n, el.ndof))
+    for k in edges:
+        k = int(k)
+        if not 0 <= k < len(mesh.edges):
+            raise ModelError(f"edge {k} does not exist (the mesh has {len(mesh.edges)} edges)")
+        if len(owners[k]) != 1:
+            raise ModelError(f"edge {k} is interior (shared by two triangles): an edge load acts on boundary edges")
+        e, i = owners[k][0]
+        j, l = loc[i]
+        xi = (1 - t)[:, None] * corner[j] + t[:, None] * corner[l]
+        a, b = mesh.points[mesh.edges[k]]
+        S = el.shape(xi, es.par[e])
+        Q[e] += np.kron((wts[:, None] * S).sum(axis=0) * float(np.linalg.norm(b - a)), p)
+    model.add_element_forces(es, Q)
