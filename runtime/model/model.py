@@ -22,6 +22,44 @@ from ..errors import ModelError
 
 # Conversions from engineering data to the beam kernels' parameters.
 _BEAM_ALIASES = {"EA": ("E", "A"), "EI": ("E", "I"), "rhoA": ("rho", "A")}
+# The densities a kernel takes, named for what they are.
+_DENSITY = {"rho": ("mass per unit volume", ""), "rhoh": ("mass per unit area", " (= rho·h)"),
+            "rhoA": ("mass per unit length", " (= rho·A)")}
+
+
+def _densities(el: Element, section: dict) -> dict:
+    """``section`` with the density the kernel takes: rho (per volume: fully parameterised beams,
+    shells), rhoh (per area: plates, triangles) or rhoA (per length: beams). The other one is
+    converted where the thickness makes it unambiguous (rhoh = rho·h on a plate, rho = rhoh/h on a
+    shell; rhoA = rho·A on a beam is ``_BEAM_ALIASES``), refused with what to give otherwise."""
+    takes = [d for d in _DENSITY if d in el.params]
+    if len(takes) != 1:
+        return section
+    want = takes[0]
+    wrong = [d for d in _DENSITY if d != want and d in section]
+    shell = {"a", "b", "h"} <= set(el.params) and "L" not in el.params  # h is the thickness
+    convertible = {"rhoh": ("rho",), "rho": ("rhoh",) if shell else (), "rhoA": ("rho",)}[want]
+    also = {"rhoA": " (or rho with A)", "rhoh": " (or rho with h)", "rho": ""}[want]
+    for d in wrong:
+        if d not in convertible:
+            how = " = rhoA / A, A the section area" if d == "rhoA" and want == "rho" else also
+            raise ModelError(f"{el.name} takes {_DENSITY[want][0]} {want}{_DENSITY[want][1]}; got {d} "
+                             f"({_DENSITY[d][0]}): give {want}{how}")
+    if want == "rhoA" or not wrong:
+        return section
+    (d,) = wrong
+    if "h" not in section:
+        raise ModelError(f"{el.name} takes {_DENSITY[want][0]} {want}{_DENSITY[want][1]}; got {d} "
+                         f"({_DENSITY[d][0]}) and no thickness h to convert it")
+    h = _finite_positive("h", section["h"])
+    value = _finite_positive(d, section[d]) * h if want == "rhoh" else _finite_positive(d, section[d]) / h
+    if want in section:
+        if not np.allclose(_floats(want, section[want]), value, rtol=1e-12, atol=0):
+            raise ModelError(f"{el.name}: {want} = {show(section[want])} and {d} = {show(section[d])} disagree "
+                             f"(h = {show(section['h'])}); give one density")
+    out = {k: v for k, v in section.items() if k != d}
+    out.setdefault(want, value)
+    return out
 
 
 def _floats(what: str, value, shape: tuple[int, ...] | None = None) -> np.ndarray:
@@ -163,7 +201,7 @@ class Model:
                     if not has.all():
                         self._check_node(int(nodes[~has][0]), vec)
         n = conn.shape[0]
-        section = dict(section)
+        section = _densities(el, dict(section))
         for target, (a, b) in _BEAM_ALIASES.items():
             if target in el.params and target not in section and a in section and b in section:
                 section[target] = _finite_positive(a, section[a]) * _finite_positive(b, section[b])
