@@ -3,7 +3,8 @@
 The flat stress-free reference lies in a plane with material coordinates x, y along the plate's
 sides: r = origin + x e1 + y e2, r_x = e1, r_y = e2, r_xy = 0 (and any higher slope 0).
 
-Edge conditions, per edge ('left' x = 0, 'right' x = W, 'bottom' y = 0, 'top' y = H):
+Edge conditions, per edge ('left' x = 0, 'right' x = W, 'bottom' y = 0, 'top' y = H); the functions
+here are the plate names of ``meshes.conditions`` (which takes every mesh) and serve shells too:
 - clamped: r and every slope of the edge's nodes fixed (along a clamped edge r_t, r_n and their
   tangential derivative r_xy are all determined);
 - simply supported: r and the tangential slope r_t fixed (optionally only some components, e.g.

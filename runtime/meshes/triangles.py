@@ -27,7 +27,8 @@ not an unknown); use ``TriMesh.vertex_nodes`` for nodal positions. Post-processi
 plot.py) never reads that r: positions come from the shape functions and the element's own
 coordinates.
 
-Edge conditions (on a list of edges, e.g. ``mesh.boundary_edges(lambda x, y: np.isclose(x, 0))``):
+Edge conditions (on a list of edges, e.g. ``mesh.boundary_edges(lambda x, y: np.isclose(x, 0))``, or
+by name through ``meshes.conditions``: ``clamp(model, mesh, "left")``):
 
 - clamped: r and every slope of the edge's vertices fixed (Specht: r, r_x, r_y; along a clamped
   edge both slopes are determined); Morley: r at the vertices and r_n at the edge's mid-side nodes;
@@ -156,7 +157,7 @@ class TriMesh(Mesh):
         k = int(np.argmin(d))
         scale = max(float(np.ptp(self.points[:, 0])), float(np.ptp(self.points[:, 1])), 1e-300)
         if d[k] > tol * scale:
-            raise ModelError(f"({x}, {y}) is not a point of the mesh (nearest at distance {d[k]:.3g})")
+            raise ModelError(f"({x}, {y}) is not a node of the triangle mesh (the nearest point is at distance {d[k]:.3g})")
         return int(self.vertex_nodes[k])
 
 
@@ -331,7 +332,8 @@ def _is_morley(mesh: TriMesh) -> bool:
 
 
 def clamp_edges(model: Model, mesh: TriMesh, edges: Sequence[int]) -> None:
-    """Clamped edges: r and every slope of their vertices (Specht: r_x, r_y), and Morley's mid-side r_n."""
+    """Clamp edges (the one meaning of ``meshes.conditions.clamp``): r and every slope of their vertices
+    (Specht: r_x, r_y), and Morley's mid-side r_n — all determined along a clamped edge."""
     for p in mesh.edge_points(edges):
         node = int(mesh.vertex_nodes[p])
         for vec in model.node_vectors[node]:

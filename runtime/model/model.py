@@ -302,8 +302,10 @@ class Model:
             self.fixed[key] = v
 
     def clamp(self, node: int) -> None:
-        """Fix the position and the first-order slopes (r, r_x, r_y, r_z) of ``node``; higher derivatives
-        (r_xx of a C² beam) stay free. A clamped plate edge also fixes r_xy (runtime.plate). The
+        """Clamp a point: fix r and the first-order slopes (r_x, r_y, r_z, r_n, d) of ``node`` — the one
+        meaning of clamp (runtime.meshes.conditions: r and every slope the clamped set determines).
+        A point determines no derivative of the slopes, so r_xx of a C² beam and r_xy of a plate corner
+        stay free; a clamped edge (``conditions.clamp``) also fixes r_xy, which it determines. The
         transverse slopes r_y, r_z of a fully parameterised beam are its cross-section: clamping fixes them."""
         node = self._check_node(node)
         for vec in self.node_vectors[node]:
