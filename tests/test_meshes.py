@@ -194,6 +194,18 @@ def test_body_beam_line_load_is_per_unit_length():
     assert abs(w / (q * L**4 / (8 * E * b * h**3 / 12) + q * L**2 / (2 * 5 / 6 * E / 2 * b * h)) - 1) < 5e-3
 
 
+def test_a_load_per_element_is_converted_like_a_uniform_one():
+    """Rows of p per element on a shell are per unit area too: the same loads as the uniform p."""
+    loads = []
+    for p in ((0.0, 0.0, 2.0), np.tile((0.0, 0.0, 2.0), (4, 1))):
+        m = Model(3)
+        g = add_body_plate_grid(m, "fp_shell_48", 2, 2, 1.0, 1.0, h=0.1, E=1.0, nu=0.3, rho=1.0)
+        add_surface_load(m, g, p)
+        loads.append(m.build().F_ext)
+    np.testing.assert_array_equal(loads[0], loads[1])
+    assert sum(loads[0][k] for (n, v, c), k in m.build().slot_of.items() if v == "r" and c == 2) == pytest.approx(2.0)
+
+
 def test_body_beam_end_torque_twists_by_TL_over_GJ():
     """add_torque at 'last' on a square fp_beam3d_24 shaft: a rigid section rotation θ = T L/(G J_p),
     J_p = b h (b² + h²)/12 (the element's linear section field twists without warping)."""

@@ -137,6 +137,15 @@ def _volume_per_reference(mesh: Mesh) -> np.ndarray:
     return volume / measure
 
 
+def _per_volume(model: Model, mesh: Mesh, p) -> np.ndarray:
+    """p per unit reference length or area (m components, or one row per element) → per unit volume."""
+    try:
+        rows = np.broadcast_to(np.asarray(p, float), (mesh.elements.n, model.m))
+    except (TypeError, ValueError):
+        raise ModelError(f"load {show(p)} must be {model.m} components or one row of them per element") from None
+    return rows / _volume_per_reference(mesh)[:, None]
+
+
 def add_line_load(model: Model, mesh: Mesh, p: Sequence[float]) -> None:
     """A dead load p per unit reference length along every element of a beam (centre-line or fully
     parameterised: then p / A per unit volume, A the section area)."""
@@ -144,10 +153,7 @@ def add_line_load(model: Model, mesh: Mesh, p: Sequence[float]) -> None:
     if not isinstance(mesh, Ends):
         raise ModelError(f"add_line_load: {_name(mesh)} is a surface; load it per unit area with add_surface_load, "
                          "or along an edge with add_edge_load")
-    p = np.asarray(p, float)
-    if mesh.family == BODY_BEAM:
-        p = p[None, :] / _volume_per_reference(mesh)[:, None] if p.shape == (model.m,) else p
-    model.add_distributed_load(mesh.elements, p)
+    model.add_distributed_load(mesh.elements, _per_volume(model, mesh, p) if mesh.family == BODY_BEAM else p)
 
 
 def add_surface_load(model: Model, mesh: Mesh, p: Sequence[float]) -> None:
@@ -157,10 +163,7 @@ def add_surface_load(model: Model, mesh: Mesh, p: Sequence[float]) -> None:
     if isinstance(mesh, Ends):
         raise ModelError(f"add_surface_load: the beam {_name(mesh)} is a line; load it per unit length with "
                          "add_line_load")
-    p = np.asarray(p, float)
-    if mesh.family == SHELL:
-        p = p[None, :] / _volume_per_reference(mesh)[:, None] if p.shape == (model.m,) else p
-    model.add_distributed_load(mesh.elements, p)
+    model.add_distributed_load(mesh.elements, _per_volume(model, mesh, p) if mesh.family == SHELL else p)
 
 
 def add_torque(model: Model, mesh: Mesh, torque: float, where: str | None = None) -> None:
