@@ -35,13 +35,19 @@ _NAMES = {
     "add_plate_rectangle": "ancfgen.runtime.meshes.plates:add_plate_rectangle",
     "clamp_edge": "ancfgen.runtime.meshes.plates:clamp_edge",
     "support_edge": "ancfgen.runtime.meshes.plates:support_edge",
-    "add_edge_load": "ancfgen.runtime.meshes.plates:add_edge_load",
     "add_body_plate_grid": "ancfgen.runtime.meshes.body_plates:add_body_plate_grid",
     "add_triangle_mesh": "ancfgen.runtime.meshes.triangles:add_triangle_mesh",
     "structured_triangulation": "ancfgen.runtime.meshes.triangles:structured_triangulation",
     "read_mesh": "ancfgen.runtime.meshes.triangles:read_mesh",
     "clamp_edges": "ancfgen.runtime.meshes.triangles:clamp_edges",
     "support_edges": "ancfgen.runtime.meshes.triangles:support_edges",
+    # boundary conditions and loads on any mesh (one meaning of clamp: r and every slope the boundary determines)
+    "clamp": "ancfgen.runtime.meshes.conditions:clamp",
+    "support": "ancfgen.runtime.meshes.conditions:support",
+    "add_edge_load": "ancfgen.runtime.meshes.conditions:add_edge_load",
+    "add_line_load": "ancfgen.runtime.meshes.conditions:add_line_load",
+    "add_surface_load": "ancfgen.runtime.meshes.conditions:add_surface_load",
+    "add_torque": "ancfgen.runtime.meshes.conditions:add_torque",
     # solvers and their results
     "solve_static": "ancfgen.runtime.solvers.static:solve_static",
     "integrate": "ancfgen.runtime.solvers.dynamic:integrate",
@@ -80,7 +86,9 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.meshes.beams import add_beam_arc, add_beam_line
     from ancfgen.runtime.meshes.body_beams import add_body_beam_line, add_distributed_torque, add_tip_torque
     from ancfgen.runtime.meshes.body_plates import add_body_plate_grid
-    from ancfgen.runtime.meshes.plates import add_edge_load, add_plate_rectangle, clamp_edge, support_edge
+    from ancfgen.runtime.meshes.conditions import (add_edge_load, add_line_load, add_surface_load, add_torque,
+                                                   clamp, support)
+    from ancfgen.runtime.meshes.plates import add_plate_rectangle, clamp_edge, support_edge
     from ancfgen.runtime.meshes.triangles import (add_triangle_mesh, clamp_edges, read_mesh,
                                                   structured_triangulation, support_edges)
     from ancfgen.runtime.model.model import Model
