@@ -3,10 +3,11 @@ imports included), the sub-packages are layered as docs/architecture.md draws th
 never imports sympy (it must run where only the generated kernels are)."""
 from __future__ import annotations
 
-import ast
 import subprocess
 import sys
 from pathlib import Path
+
+from _structure import find_cycles, import_graph
 
 RUNTIME = Path(__file__).resolve().parent.parent / "runtime"
 PKG = "ancfgen.runtime"
@@ -14,59 +15,7 @@ PKG = "ancfgen.runtime"
 
 def _graph() -> dict[str, set[str]]:
     """module → the runtime modules it imports anywhere in its body (TYPE_CHECKING blocks excluded)."""
-    mods = {}
-    for p in RUNTIME.rglob("*.py"):
-        if "_namespace" in p.parts:
-            continue
-        parts = list(p.relative_to(RUNTIME).with_suffix("").parts)
-        if parts[-1] == "__init__":
-            parts = parts[:-1]
-        mods[".".join([PKG, *parts])] = p
-    graph = {}
-    for name, p in mods.items():
-        tree = ast.parse(p.read_text(encoding="utf-8"))
-        skip = set()
-        for node in ast.walk(tree):
-            if isinstance(node, ast.If) and getattr(node.test, "id", None) == "TYPE_CHECKING":
-                skip |= {id(n) for n in ast.walk(node)}
-        base = name.split(".") if p.name == "__init__.py" else name.split(".")[:-1]
-        out = set()
-        for node in ast.walk(tree):
-            if id(node) in skip:
-                continue
-            if isinstance(node, ast.ImportFrom):
-                mod = ".".join(base[:len(base) - node.level + 1] + ([node.module] if node.module else [])) \
-                    if node.level else (node.module or "")
-                subs = [f"{mod}.{a.name}" for a in node.names]
-                cands = subs if any(c in mods for c in subs) else [mod]  # `from pkg import module`
-            elif isinstance(node, ast.Import):
-                cands = [a.name for a in node.names]
-            else:
-                continue
-            out |= {c for c in cands if c in mods and c != name}
-        graph[name] = out
-    return graph
-
-
-def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    state: dict[str, int] = {}
-    cycles = []
-
-    def visit(u, stack):
-        state[u] = 1
-        stack.append(u)
-        for v in sorted(graph[u]):
-            if state.get(v) == 1:
-                cycles.append(stack[stack.index(v):] + [v])
-            elif v not in state:
-                visit(v, stack)
-        stack.pop()
-        state[u] = 2
-
-    for u in sorted(graph):
-        if u not in state:
-            visit(u, [])
-    return cycles
+    return import_graph(RUNTIME, PKG)
 
 
 def _layer(module: str) -> str:
@@ -75,11 +24,8 @@ def _layer(module: str) -> str:
 
 
 def test_no_import_cycles_in_the_runtime():
-    assert not _cycles(_graph())
-
-
-def test_the_finder_sees_a_cycle():  # the test above can fail: a made-up graph with one
-    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c", "a"]]
+    cycles = find_cycles(_graph())
+    assert not cycles, "import cycles:\n" + "\n".join(" → ".join(cycle) for cycle in cycles)
 
 
 def test_sub_packages_are_layered():
