@@ -46,3 +46,13 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if _uses_module_fixture(item) and item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+@pytest.fixture(params=["python", "native"])
+def engine(request) -> str:
+    """Each serial engine in turn (runtime/engines/python.py, runtime/engines/native/); the native
+    one is skipped when it is not built."""
+    from ancfgen.runtime import native
+    if request.param == "native" and not native.available():
+        pytest.skip("native engine not built")
+    return request.param

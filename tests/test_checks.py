@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ancfgen.runtime import native
+import builders
 from ancfgen.runtime.checks import show
 from ancfgen.runtime.dynamic import integrate
 from ancfgen.runtime.errors import ModelError
@@ -18,18 +18,7 @@ ENGINES = ["python", "native"]
 
 
 def cantilever(n: int = 2):
-    m = Model(2)
-    b = add_beam_line(m, "planar_beam", n, (0, 0), (1.0, 0), **SECTION)
-    m.clamp(b.first)
-    m.add_gravity((0, -9.81))
-    return m.build()
-
-
-@pytest.fixture(params=ENGINES)
-def engine(request):
-    if request.param == "native" and not native.available():
-        pytest.skip("native engine not built")
-    return request.param
+    return builders.cantilever(n, gravity=True, **SECTION)[0].build()
 
 
 @pytest.mark.parametrize("delta", [-1, 1, -7])
@@ -139,11 +128,7 @@ def test_show():
 
 
 def pendulum():
-    m = Model(2)
-    b = add_beam_line(m, "planar_beam", 16, (0, 0), (1.0, 0), **SECTION)
-    m.pin(b.first)
-    m.add_gravity((0, -9.81))
-    return m.build()
+    return builders.pendulum(16, L=1.0, **SECTION)[0].build()
 
 
 def test_energy_balance_warning_for_a_far_too_large_step(engine):

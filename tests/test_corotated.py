@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import builders
 from ancfgen.runtime import native
 from ancfgen.runtime.dynamic import integrate
 from ancfgen.runtime.mesh import add_beam_line
@@ -24,10 +25,7 @@ pytestmark = pytest.mark.skipif(not native.available(), reason="native engine un
 
 
 def pendulum(n: int, element: str = "planar_beam"):
-    m = Model(2)
-    beam = add_beam_line(m, element, n, (0, 0), (L, 0), **PEND)
-    m.pin(beam.first)
-    m.add_gravity((0, -9.81))
+    m, beam = builders.pendulum(n, L=L, element=element, **PEND)
     s = m.build()
     return s, [s.index(beam.last, "r", 0), s.index(beam.last, "r", 1)]
 

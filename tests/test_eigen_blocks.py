@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
+import builders
 from ancfgen.examples import references as ref
 from ancfgen.runtime import eigen
 from ancfgen.runtime.eigen import natural_frequencies
@@ -68,14 +69,8 @@ def check_modes(s, modes, q=None, k=None):
 
 
 def cantilever(n, element="planar_beam", clamp="full", m=2, L=1.0):
-    model = Model(m)
-    beam = add_beam_line(model, element, n, (0.0,) * m, (L,) + (0.0,) * (m - 1), EA=EA, EI=EI, rhoA=RHOA)
-    if clamp == "exudyn":  # benchmarks: r and the y-slope fixed, the x-slope (root stretch) free
-        model.fix(beam.first, "r")
-        model.fix(beam.first, "r_x", (1,))
-    else:
-        model.clamp(beam.first)
-    return model, beam
+    # clamp="exudyn" (benchmarks): r and the y-slope fixed, the x-slope (root stretch) free
+    return builders.cantilever(n, L=L, m=m, element=element, clamp=clamp, EA=EA, EI=EI, rhoA=RHOA)
 
 
 # ---------------------------------------------------------------- the blocks, the frequencies

@@ -10,18 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import builders
 from ancfgen.runtime.element import load_element
-from ancfgen.runtime.mesh import add_beam_line
 from ancfgen.runtime.model import Model
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def cantilever(n=4):
-    m = Model(2)
-    line = add_beam_line(m, "planar_beam", n, (0, 0), (1.0, 0), E=2.1e11, A=1e-4, I=1e-4**2 / 12, rho=7850)
-    m.clamp(line.first)
-    m.add_gravity((0, -9.81))
+    m, line = builders.cantilever(n, gravity=True, E=2.1e11, A=1e-4, I=1e-4**2 / 12, rho=7850)
     return m.build(), line
 
 
@@ -134,10 +131,7 @@ def test_notebook_runs(tmp_path):
 
 def _pendulum_run(every_coordinate=True):
     from ancfgen.runtime.dynamic import integrate
-    m = Model(2)
-    rope = add_beam_line(m, "planar_beam", 4, (0, 0), (1.2, 0), E=0.7e6, A=0.0018, I=1.215e-8, rho=5540)
-    m.pin(rope.first)
-    m.add_gravity((0, -9.81))
+    m, rope = builders.pendulum(4, E=0.7e6, A=0.0018, I=1.215e-8, rho=5540)
     s = m.build()
     outs = range(s.n) if every_coordinate else [s.index(rope.last, "r", 1)]
     return s, rope, integrate(s, 0.05, 5e-3, rho_inf=1.0, outputs=outs)

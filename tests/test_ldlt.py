@@ -7,27 +7,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import builders
 from ancfgen.runtime import native
 from ancfgen.runtime.mesh import add_beam_line
 from ancfgen.runtime.model import Model
-from ancfgen.runtime.plate import add_plate_rectangle, clamp_edge
 
 STRIP = dict(E=2.1e11, A=1e-4, I=1e-4 / 12 * 1e-4, rho=7850.0)
 
 
 def beam(n: int, element: str = "planar_beam"):
     m_dim = 3 if element == "spatial_cable" else 2
-    m = Model(m_dim)
-    b = add_beam_line(m, element, n, (0,) * m_dim, (1.0,) + (0,) * (m_dim - 1), **STRIP)
-    m.clamp(b.first)
-    return m.build()
+    return builders.cantilever(n, m=m_dim, element=element, **STRIP)[0].build()
 
 
 def plate():
-    m = Model(3)
-    mesh = add_plate_rectangle(m, "acm_plate", 3, 2, 1.0, 0.6, E=2.1e11, nu=0.3, h=0.01, rhoh=78.5)
-    clamp_edge(m, mesh, "left")
-    return m.build()
+    return builders.plate("acm_plate", 3, 2, size=(1.0, 0.6), edges="cfff", E=2.1e11, nu=0.3, h=0.01, rhoh=78.5)[0].build()
 
 
 class Band:

@@ -6,6 +6,7 @@ import csv
 import numpy as np
 import pytest
 
+import builders
 from ancfgen.runtime import compile as kcompile
 from ancfgen.runtime import linsolve, native
 from ancfgen.runtime.dynamic import integrate
@@ -19,23 +20,13 @@ STRIP = dict(E=2.1e11, A=1e-4, I=1e-4 / 12 * 1e-4, rho=7850.0)  # steel strip 10
 
 
 def pendulum(n: int = 8):
-    m = Model(2)
-    beam = add_beam_line(m, "planar_beam", n, (0, 0), (1.2, 0), **PEND)
-    m.pin(beam.first)
-    m.add_gravity((0, -9.81))
+    m, beam = builders.pendulum(n, L=1.2, **PEND)
     s = m.build()
     return s, [s.index(beam.last, "r", 0), s.index(beam.last, "r", 1)]
 
 
 def cantilever(n: int = 16, element: str = "planar_beam", m_dim: int = 2, tip_force=None, gravity=True):
-    m = Model(m_dim)
-    end = (1.0, 0) if m_dim == 2 else (1.0, 0, 0)
-    beam = add_beam_line(m, element, n, (0,) * m_dim, end, **STRIP)
-    m.clamp(beam.first)
-    if gravity:
-        m.add_gravity((0, -9.81) if m_dim == 2 else (0, -9.81, 0))
-    if tip_force is not None:
-        m.add_nodal_force(beam.last, tip_force)
+    m, beam = builders.cantilever(n, m=m_dim, element=element, gravity=gravity, tip_force=tip_force, **STRIP)
     return m.build(), beam
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+import builders
 from ancfgen.examples import references as ref
 from ancfgen.generator.derive import derive
 from ancfgen.generator.registry import builtin_specs
@@ -20,7 +21,7 @@ from ancfgen.runtime.dynamic import integrate
 from ancfgen.runtime.eigen import natural_frequencies
 from ancfgen.runtime.errors import ModelError
 from ancfgen.runtime.model import Model
-from ancfgen.runtime.plate import add_edge_load, add_plate_rectangle, clamp_edge, support_edge
+from ancfgen.runtime.plate import add_edge_load, add_plate_rectangle, support_edge
 from ancfgen.runtime.static import solve_static
 
 E, NU, H, RHO = 2.1e11, 0.3, 0.01, 7850.0
@@ -29,14 +30,7 @@ PLATES = ["bfs_plate", "acm_plate", "clough_felippa_quad"]
 
 
 def plate(element, n, edges="ssss", size=(1.0, 1.0), nu=NU, ny=None):
-    m = Model(3)
-    mesh = add_plate_rectangle(m, element, n, ny or n, *size, E=E, nu=nu, h=H, rhoh=RHO * H)
-    for e, kind in zip(("left", "right", "bottom", "top"), edges):
-        if kind == "s":
-            support_edge(m, mesh, e)
-        elif kind == "c":
-            clamp_edge(m, mesh, e)
-    return m, mesh
+    return builders.plate(element, n, ny, size=size, edges=edges, E=E, nu=nu, h=H, rhoh=RHO * H)
 
 
 def transverse_frequencies(system, modes, nodes=None):

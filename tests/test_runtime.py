@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import builders
 from ancfgen.examples import references as ref
 from ancfgen.runtime.dynamic import generalized_alpha, integrate
 from ancfgen.runtime.eigen import natural_frequencies
@@ -20,11 +21,7 @@ EI, EA, RHOA = E * I, E * A, RHO * A
 
 
 def cantilever(n=8, L=1.0, m=2, element="planar_beam"):
-    model = Model(m)
-    end = (L, 0.0) if m == 2 else (L, 0.0, 0.0)
-    beam = add_beam_line(model, element, n, (0.0,) * m, end, EA=EA, EI=EI, rhoA=RHOA)
-    model.clamp(beam.first)
-    return model, beam
+    return builders.cantilever(n, L=L, m=m, element=element, EA=EA, EI=EI, rhoA=RHOA)
 
 
 # ---------------------------------------------------------------- bad input

@@ -12,6 +12,7 @@ import pytest
 import scipy.sparse as sps
 from scipy.sparse.linalg import spsolve
 
+import builders
 from ancfgen.runtime import linsolve, sparse
 from ancfgen.runtime.errors import SingularModelError
 from ancfgen.runtime.model import Model
@@ -22,12 +23,9 @@ needs_cholmod = pytest.mark.skipif(not sparse.available(), reason="CHOLMOD not i
 
 
 def _plate(n=4, element="acm_plate", edges=("left", "right", "bottom", "top"), clamp=True):
-    m = Model(3)
-    mesh = add_plate_rectangle(m, element, n, n, 1.0, 1.0, E=2.1e11, nu=0.3, h=0.01, rhoh=78.5)
-    for e in edges:
-        (clamp_edge if clamp else support_edge)(m, mesh, e)
-    m.add_gravity((0, 0, -9.81))
-    return m, mesh
+    kind = "c" if clamp else "s"
+    return builders.plate(element, n, edges="".join(kind if e in edges else "f" for e in builders.EDGES),
+                          gravity=9.81, E=2.1e11, nu=0.3, h=0.01, rhoh=78.5)
 
 
 def test_pattern_positions_assemble_the_coo_sum():
