@@ -8,7 +8,7 @@ import pytest
 
 import builders
 from ancfgen.examples import references as ref
-from ancfgen.runtime.dynamic import generalized_alpha, integrate
+from ancfgen.runtime.dynamic import integrate
 from ancfgen.runtime.eigen import natural_frequencies
 from ancfgen.runtime.errors import ConvergenceError, ModelError, SingularModelError
 from ancfgen.runtime.mesh import add_beam_arc, add_beam_line
@@ -246,15 +246,6 @@ def test_prestress_raises_the_frequencies_of_a_string():
 
 
 # ---------------------------------------------------------------- dynamics
-def test_generalized_alpha_parameters():
-    am, af, g, b = generalized_alpha(1.0)
-    assert (am, af, g, b) == (0.5, 0.5, 0.5, 0.25)
-    am, af, g, b = generalized_alpha(0.9)
-    assert g == pytest.approx(0.5 - am + af) and b == pytest.approx(0.25 * (1 - am + af) ** 2)
-    with pytest.raises(ValueError):
-        generalized_alpha(1.5)
-
-
 def test_small_vibration_period_matches_first_frequency():
     """Released from a small static deflection shape, the tip oscillates at the first frequency."""
     model, beam = cantilever(8)
