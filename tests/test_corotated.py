@@ -50,7 +50,9 @@ def close(a, b) -> float:
     return float(np.max(np.abs(np.asarray(a) - np.asarray(b))))
 
 
+@pytest.mark.equivalence
 def test_spinning_free_beam_converges_faster_and_follows_full_newton():
+    """Equivalence: checks that the refresh policies and full Newton agree, not that either is correct."""
     s, v0, out = spinning_beam(256, omega=4.0)
     kw = dict(outputs=out, v0=v0, engine="native")
     full = integrate(s, 0.1, 1e-3, newton="full", **kw)
@@ -73,7 +75,9 @@ def test_spinning_free_beam_converges_faster_and_follows_full_newton():
         assert close(r.total_energy, full.total_energy) < 1e-9 * max(1.0, float(np.max(np.abs(full.kinetic))))
 
 
+@pytest.mark.equivalence
 def test_spinning_free_beam_corotated_equals_the_python_engine():
+    """Equivalence: checks that the native (co-rotated) and the Python engine agree, not that either is correct."""
     s, v0, out = spinning_beam(24, omega=4.0)
     kw = dict(outputs=out, v0=v0)
     py = integrate(s, 0.05, 1e-3, engine="python", **kw)
@@ -86,7 +90,9 @@ def test_spinning_free_beam_corotated_equals_the_python_engine():
 
 
 @pytest.mark.parametrize("element", ["planar_beam", "planar_beam_gi"])
+@pytest.mark.equivalence
 def test_pendulum_corotated_equals_reference(element):
+    """Equivalence: checks that the co-rotated and the reference refresh policy agree, not that either is correct."""
     s, out = pendulum(32, element)
     ref = integrate(s, 0.2, 1e-3, outputs=out, engine="native", refresh="reference")
     rot = integrate(s, 0.2, 1e-3, outputs=out, engine="native", refresh="corotated")
@@ -143,8 +149,10 @@ def test_default_policy():
 
 
 @pytest.mark.parametrize("kind, fix_slope", [("pin", False), ("rigid", False), ("pin", True)])
+@pytest.mark.equivalence
 def test_jointed_double_pendulum_matches_full_newton(kind, fix_slope):
-    """Two beams joined by a pin or a rigid joint (identified coordinates), optionally with one
+    """Equivalence: checks that the co-rotated policy and full Newton agree, not that either is correct.
+    Two beams joined by a pin or a rigid joint (identified coordinates), optionally with one
     slope component fixed (a vector the rotation tables must leave alone): the co-rotated modified
     Newton converges to the same trajectory as full Newton (the reference, a different iteration)."""
     sec = dict(E=0.7e6, A=0.0018, I=1.215e-8, rho=5540.0)
@@ -177,8 +185,10 @@ def _spin(s, model, omega: np.ndarray, centre: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("case", ["cable", "plate"])
+@pytest.mark.equivalence
 def test_spatial_corotated_follows_full_newton_with_fewer_iterations(case):
-    """A free spatial cable and a free BFS plate (compressed columns, CHOLMOD) spinning rigidly about
+    """Equivalence: checks that the co-rotated policy and full Newton agree, not that either is correct.
+    A free spatial cable and a free BFS plate (compressed columns, CHOLMOD) spinning rigidly about
     a skew axis: the co-rotated stale matrix (frames from r_x, r_y; a cable's smallest rotation of
     r_x) must give full Newton's trajectory and need fewer iterations than the plain stale one."""
     from ancfgen.runtime import sparse
@@ -221,8 +231,10 @@ def test_spatial_corotated_follows_full_newton_with_fewer_iterations(case):
         assert close(r.final.q, full.final.q) < 1e-8
 
 
+@pytest.mark.equivalence
 def test_spatial_cable_corotated_equals_the_python_engine():
-    """The default (auto → co-rotated) run of a spatial cable pendulum swinging out of plane against
+    """Equivalence: checks that the native (co-rotated) and the Python engine agree, not that either is correct.
+    The default (auto → co-rotated) run of a spatial cable pendulum swinging out of plane against
     the Python engine's reference rule: the same trajectory to the solver tolerance."""
     m = Model(3)
     beam = add_beam_line(m, "spatial_cable", 12, (0, 0, 0), (L, 0, 0), **PEND)
@@ -240,8 +252,10 @@ def test_spatial_cable_corotated_equals_the_python_engine():
 
 
 @pytest.mark.parametrize("name, n", [("fp_beam3d_18", 32), ("fp_beam3d_27", 16)])
+@pytest.mark.equivalence
 def test_fully_parameterised_nodes_without_r_x_corotate_from_their_section(name, n):
-    """Nodes of (r, r_y, r_z) (the 18- and 27-DOF beams have no r_x) take their frame from (r_y, r_z) by
+    """Equivalence: checks that the co-rotated policy and full Newton agree, not that either is correct.
+    Nodes of (r, r_y, r_z) (the 18- and 27-DOF beams have no r_x) take their frame from (r_y, r_z) by
     Gram–Schmidt: every node gets a rotation and every free nodal vector follows it. A free soft beam
     (E = 1e7, 10 × 10 mm, 1.2 m) spinning rigidly about a skew axis: the co-rotated stale matrix gives full
     Newton's trajectory and is then nearly exact for the rotation — measured 203 iterations and 5

@@ -46,7 +46,9 @@ def test_engine_builds_under_wall_werror_and_dispatch():
 
 
 @pytest.mark.parametrize("newton", ["modified", "full"])
+@pytest.mark.equivalence
 def test_pendulum_native_equals_python(newton):
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct."""
     s, out = pendulum(8)
     rp = integrate(s, 0.3, 1e-3, newton=newton, outputs=out, engine="python")
     rn = integrate(s, 0.3, 1e-3, newton=newton, outputs=out, engine="native")
@@ -64,7 +66,9 @@ def test_pendulum_native_equals_python(newton):
     assert rn.output_labels == rp.output_labels
 
 
+@pytest.mark.equivalence
 def test_full_modified_and_contraction_policy_agree_to_the_tolerance():
+    """Equivalence: checks that full Newton and the modified-Newton refresh policies agree, not that either is correct."""
     s, out = pendulum(8)
     runs = [integrate(s, 0.3, 1e-3, newton="full", outputs=out, engine="native"),
             integrate(s, 0.3, 1e-3, newton="modified", outputs=out, engine="native"),
@@ -77,7 +81,9 @@ def test_full_modified_and_contraction_policy_agree_to_the_tolerance():
         integrate(s, 0.01, 1e-3, refresh="contraction", engine="python")
 
 
+@pytest.mark.equivalence
 def test_chunked_run_and_csv_equal_the_single_call(tmp_path):
+    """Equivalence: checks that chunked and single native runs and the native and Python CSV files agree, not that either is correct."""
     s, out = pendulum(4)
     ref = integrate(s, 0.05, 1e-3, outputs=out, engine="native", save_every=3)
     chunked = native.integrate_native(s, 0.05, 1e-3, outputs=out, save_every=3, chunk_steps=7,
@@ -93,7 +99,9 @@ def test_chunked_run_and_csv_equal_the_single_call(tmp_path):
     assert np.allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
+@pytest.mark.equivalence
 def test_static_large_load_native_equals_python():
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct."""
     EI = STRIP["E"] * STRIP["I"]
     s, beam = cantilever(16, tip_force=(0.0, -10.0 * EI), gravity=False)  # PL²/EI = 10
     rp = solve_static(s, load_steps=4, engine="python")
@@ -108,7 +116,9 @@ def test_static_large_load_native_equals_python():
         assert a.residual == pytest.approx(b.residual, rel=1e-6, abs=1e-8 * r0)
 
 
+@pytest.mark.equivalence
 def test_spatial_cable_and_two_element_sets_in_any_order():
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct."""
     # 3D cable (band 11: the other specialised band width) under gravity
     s, beam = cantilever(8, "spatial_cable", 3)
     tip = s.index(beam.last, "r", 1)
@@ -210,8 +220,10 @@ def test_non_banded_pattern_falls_back_to_python_without_cholmod(monkeypatch):
     assert r.converged and "_ancfgen_native" not in s.__dict__
 
 
+@pytest.mark.equivalence
 def test_non_banded_pattern_runs_native_with_cholmod(monkeypatch):
-    """The same cantilever in compressed columns (CHOLMOD) gives the band solver's answer."""
+    """Equivalence: checks that the native engine on CHOLMOD and on its band solver agree, not that either is correct.
+    The same cantilever in compressed columns (CHOLMOD) gives the band solver's answer."""
     from ancfgen.runtime import sparse
     if not sparse.available():
         pytest.skip("CHOLMOD not installed")

@@ -190,7 +190,9 @@ def _mpirun(tmp_path: Path, name: str, ranks: int) -> list[dict]:
 
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("name", ["beam", "plate", "triangles", "plate_both", "plate_gamg"])
+@pytest.mark.equivalence
 def test_petsc_statics_reproduce_the_serial_runtime(tmp_path, name, ranks):
+    """Equivalence: checks that the PETSc and the serial engines agree, not that either is correct."""
     s, kw = _serial(name)
     ref = solve_static(s, **kw)
     res = _mpirun(tmp_path, name, ranks)
@@ -218,8 +220,10 @@ def test_petsc_near_null_space_is_the_rigid_body_motions(tmp_path, ranks):
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.equivalence
 def test_parallel_vtk_pieces_make_the_serial_vtu(tmp_path, ranks):
-    """write_pvtu under mpiexec: one .vtu piece per rank, listed by the .pvtu with the pieces' own
+    """Equivalence: checks that the parallel and the serial VTK writer agree, not that either is correct.
+    write_pvtu under mpiexec: one .vtu piece per rank, listed by the .pvtu with the pieces' own
     array types; the pieces, concatenated in rank order, carry the points, cells and displacements
     of the serial write_vtu of the serial solution (to the engines' 1e-9 agreement)."""
     import xml.etree.ElementTree as ET
@@ -257,7 +261,9 @@ def test_parallel_vtk_pieces_make_the_serial_vtu(tmp_path, ranks):
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.equivalence
 def test_petsc_errors_are_the_serial_ones_on_every_rank(tmp_path, ranks):
+    """Equivalence: checks that the PETSc and the serial engines' errors agree, not that either is correct."""
     s, kw = _serial("free_plate")
     with pytest.raises(SingularModelError) as serial:
         solve_static(s, engine="python", **kw)
@@ -280,8 +286,10 @@ def test_petsc_errors_are_the_serial_ones_on_every_rank(tmp_path, ranks):
 
 @pytest.mark.parametrize("ranks", [1, 2])
 @pytest.mark.parametrize("name", ["pendulum", "pendulum_full", "pendulum_reduced"])
+@pytest.mark.equivalence
 def test_petsc_dynamics_reproduce_the_serial_runtime(tmp_path, name, ranks):
-    """The generalized-α loop on SNES (runtime/engines/petsc/dynamic.py) against the Python engine's loop
+    """Equivalence: checks that the PETSc and the serial engines agree, not that either is correct.
+    The generalized-α loop on SNES (runtime/engines/petsc/dynamic.py) against the Python engine's loop
     (runtime/engines/python.py: a band LDLᵀ, its own assembly): outputs, energies and final state to 1e-9
     relative, and modified Newton's Jacobian lagging refreshes exactly where the serial rule does."""
     from ancfgen.runtime.dynamic import integrate
@@ -305,7 +313,9 @@ def test_petsc_dynamics_reproduce_the_serial_runtime(tmp_path, name, ranks):
 
 
 @pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.equivalence
 def test_petsc_dynamics_diverging_gives_the_serial_error_on_every_rank(tmp_path, ranks):
+    """Equivalence: checks that the PETSc and the serial engines' errors agree, not that either is correct."""
     from ancfgen.runtime.dynamic import integrate
     s, kw = _serial("pendulum_diverging")
     with pytest.raises(ConvergenceError) as serial:
@@ -318,8 +328,10 @@ def test_petsc_dynamics_diverging_gives_the_serial_error_on_every_rank(tmp_path,
 @pytest.mark.skipif(not SLEPC, reason="plate eigenfrequencies on PETSc need slepc4py (docs/parallel.md: apt-get install "
                     "slepc-dev, then pip install slepc4py==3.18.2 against it)")
 @pytest.mark.parametrize("ranks", [1, 2])
+@pytest.mark.equivalence
 def test_slepc_eigenfrequencies_reproduce_the_serial_runtime(tmp_path, ranks):
-    """SLEPc's shift-and-invert Krylov–Schur on the distributed K, M against the serial dense path
+    """Equivalence: checks that SLEPc and the serial eigen solver agree, not that either is correct.
+    SLEPc's shift-and-invert Krylov–Schur on the distributed K, M against the serial dense path
     (LAPACK on the assembled matrices, block by block): the frequencies to 1e-9 relative, and the
     M-orthonormal shapes equal up to sign."""
     from ancfgen.runtime.eigen import natural_frequencies

@@ -51,7 +51,9 @@ def test_pattern_positions_assemble_the_coo_sum():
 
 
 @needs_cholmod
+@pytest.mark.equivalence
 def test_cholmod_solves_as_spsolve_and_reuses_its_analysis():
+    """Equivalence: checks that CHOLMOD and SuperLU (scipy's spsolve) agree, not that either is correct."""
     m, _ = _plate(5)
     s = m.build()
     p = s.pattern
@@ -127,7 +129,9 @@ def test_non_finite_matrix_is_reported():
         s.pattern.factor(data)
 
 
+@pytest.mark.equivalence
 def test_plate_statics_cholmod_equals_superlu(monkeypatch):
+    """Equivalence: checks that CHOLMOD and SuperLU agree, not that either is correct."""
     m, mesh = _plate(6, "bfs_plate")
     s = m.build()
     r1 = solve_static(s, engine="python")
@@ -166,8 +170,10 @@ def test_factor_too_large_for_memory_is_refused_before_factorising(monkeypatch):
 
 @needs_cholmod
 @pytest.mark.parametrize("element", ["bfs_plate", "acm_plate"])
+@pytest.mark.equivalence
 def test_native_statics_on_a_plate_equals_the_python_loop(element):
-    """Large deflection (10⁴ × gravity on a thin plate): several Newton iterations, C loop vs Python."""
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct.
+    Large deflection (10⁴ × gravity on a thin plate): several Newton iterations, C loop vs Python."""
     m, mesh = _plate(6, element)
     m.gravity = m.gravity * 1e4
     s = m.build()
@@ -178,7 +184,9 @@ def test_native_statics_on_a_plate_equals_the_python_loop(element):
 
 
 @needs_cholmod
+@pytest.mark.equivalence
 def test_native_dynamics_on_a_plate_equals_the_python_loop():
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct."""
     from ancfgen.runtime.dynamic import integrate
     m, mesh = _plate(5, "acm_plate", edges=("left",))
     s = m.build()
@@ -230,8 +238,10 @@ def test_native_engine_names_the_free_coordinates_of_a_singular_plate():
 
 @needs_cholmod
 @pytest.mark.parametrize("element", ["morley_triangle", "specht_triangle"])
+@pytest.mark.equivalence
 def test_native_statics_on_a_triangle_mesh_equals_the_python_loop(element):
-    """Triangle meshes number their coordinates so that a bandwidth-reducing ordering would move
+    """Equivalence: checks that the native and the Python engine agree, not that either is correct.
+    Triangle meshes number their coordinates so that a bandwidth-reducing ordering would move
     them; the compressed columns must stay in coordinate order for the native engine."""
     from ancfgen.runtime.trimesh import add_triangle_mesh, clamp_edges, structured_triangulation
     pts, tri = structured_triangulation(10, 10, 1.0, 1.0, "crossed")
@@ -292,8 +302,10 @@ def test_vector_block_pattern_equals_the_entry_pattern(k):
 
 @needs_cholmod
 @pytest.mark.parametrize("engine", ["python", "native"])
+@pytest.mark.equivalence
 def test_modified_newton_statics_reach_the_full_newton_state(engine):
-    """newton='modified' keeps the factors while the increments contract: the same equilibrium as
+    """Equivalence: checks that modified and full Newton agree, not that either is correct.
+    newton='modified' keeps the factors while the increments contract: the same equilibrium as
     full Newton (to the increment tolerance), across two load steps, on a large deflection; the
     C loop and the Python loop take the same iterations."""
     m, mesh = _plate(6, "bfs_plate")
@@ -343,8 +355,10 @@ print(all(np.array_equal(x, y) for x, y in zip(a[:3], b[:3])) and a[3] == b[3],
 
 
 @needs_cholmod
+@pytest.mark.equivalence
 def test_threaded_element_passes_are_deterministic_and_equal_the_python_assembly():
-    """Two threads on the coloured element passes (compressed columns) give bitwise the result of one
+    """Equivalence: checks that threaded native and Python assembly agree, not that either is correct.
+    Two threads on the coloured element passes (compressed columns) give bitwise the result of one
     thread, and the Python (bincount) assembly to round-off: forces, matrix and energy."""
     import os
     import subprocess
