@@ -2,8 +2,8 @@
 
 Plain functions with parameters (the tests call them with different n, elements and sections);
 each returns the unbuilt Model and its beam or mesh, so a test can add loads and supports before
-``build()``. Imported by name (``from builders import cantilever``): tests/ is on sys.path through
-tests/conftest.py (pytest's default import mode).
+``build()``. Imported by name (``from builders import cantilever``): tests/ is on sys.path
+(pyproject's ``pythonpath``, and the conftest's folder in pytest's default import mode).
 """
 from __future__ import annotations
 

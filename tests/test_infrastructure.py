@@ -9,13 +9,13 @@ def test_module_fixture_users_are_grouped_and_others_are_not(request):
     for it in items:
         m = it.get_closest_marker("xdist_group")
         groups[it.nodeid] = (m.args[0] if m and m.args else m.kwargs.get("name") if m else None)
-    det = [n for n in groups if n.startswith("tests/test_determinism.py::test_hash_seed")]
+    det = [n for n in groups if n.startswith("tests/generator/test_determinism.py::test_hash_seed")]
     if not det:  # a run of selected files only
         return
     assert {groups[n] for n in groups if "generated_twice" in
             next(it for it in items if it.nodeid == n).fixturenames} == {"test_determinism"}
     # a module without module-scoped fixtures of its own stays distributed test by test
-    assert all(groups[n] is None for n in groups if n.startswith("tests/test_checks.py::"))
+    assert all(groups[n] is None for n in groups if n.startswith("tests/runtime/system/test_validate.py::"))
 
 
 def test_xdist_schedules_by_group(request, monkeypatch):

@@ -22,7 +22,7 @@ from ancfgen.generator.domain import x, y
 from ancfgen.generator.library import acm_plate, bfs_plate
 from ancfgen.runtime.element import Element
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 PROTOTYPES = {"bfs_plate": bfs_plate.PROTOTYPE, "acm_plate": acm_plate.PROTOTYPE}
 EXACT = ["bfs_plate", "acm_plate"]
 LINEAR = {"bfs_plate_linear": "bfs_plate", "acm_plate_linear": "acm_plate"}

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 ALL_CHECKS = {"definition", "source", "kronecker", "completeness", "mass_symbolic", "mass_kernel", "load_symbolic",
               "load_kernel", "rigid_energy", "rigid_force", "linear_transverse", "linear_inplane", "frequencies",
               "fd_force", "fd_jacobian", "symmetry", "reference_energy", "reference_force", "reference_jacobian",

@@ -354,7 +354,7 @@ def test_the_parallel_docs_example_runs_on_two_ranks():
     import re
     env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", OMPI_MCA_rmaps_base_oversubscribe="1")
-    script = Path(__file__).resolve().parent.parent / "docs" / "examples" / "parallel_plate.py"
+    script = Path(__file__).resolve().parents[3] / "docs" / "examples" / "parallel_plate.py"
     p = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(script), "8"], env=env, capture_output=True,
                        text=True, timeout=600)
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]

@@ -16,7 +16,7 @@ import sympy
 from ancfgen.generator import emit
 from ancfgen.generator.registry import builtin_specs
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 BEAMS = sorted(builtin_specs())  # every built-in element
 SEEDS = ["0", "12345"]
 

@@ -13,7 +13,7 @@ import pytest
 from ancfgen.runtime.element import Element, available
 from ancfgen.runtime.errors import ElementIntegrityError, ElementNotFoundError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 SRC = ROOT / "generated" / "planar_beam"
 
 

@@ -14,7 +14,7 @@ import builders
 from ancfgen.runtime.element import load_element
 from ancfgen.runtime.model import Model
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def cantilever(n=4):

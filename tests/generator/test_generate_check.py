@@ -56,7 +56,7 @@ def test_numeric_comparison_fails_for_different_kernels():
 
 
 def test_user_prototype_against_an_empty_folder(tmp_path):
-    proto = Path(__file__).resolve().parent.parent / "docs" / "examples" / "quintic_hermite.py"
+    proto = Path(__file__).resolve().parents[2] / "docs" / "examples" / "quintic_hermite.py"
     r = ancfgen("generate", str(proto), "--check", "--quiet", "--jobs", "1", "--out", str(tmp_path))
     assert r.returncode == 1, (r.stdout, r.stderr)
     assert "OUT OF SYNC" in r.stdout and "holds no generated element" in r.stdout
@@ -64,7 +64,7 @@ def test_user_prototype_against_an_empty_folder(tmp_path):
 
 
 def test_user_prototype_needs_out():
-    proto = Path(__file__).resolve().parent.parent / "docs" / "examples" / "quintic_hermite.py"
+    proto = Path(__file__).resolve().parents[2] / "docs" / "examples" / "quintic_hermite.py"
     r = ancfgen("generate", str(proto), "--check")
     assert r.returncode != 0 and "--check compares with the folders in DIR" in r.stderr
 

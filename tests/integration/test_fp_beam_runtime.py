@@ -218,7 +218,7 @@ def test_docs_example_runs_and_twists_as_documented():
     """The Python block of docs/fully_parameterised.md runs; its shaft twists by TL/(k G J_p) (small load,
     nonlinear static solution: within 1e-4)."""
     from pathlib import Path
-    text = (Path(__file__).resolve().parent.parent / "docs" / "fully_parameterised.md").read_text(encoding="utf-8")
+    text = (Path(__file__).resolve().parents[2] / "docs" / "fully_parameterised.md").read_text(encoding="utf-8")
     block = text.split("```python\n", 1)[1].split("```", 1)[0]
     ns: dict = {}
     exec(compile(block, "docs/fully_parameterised.md", "exec"), ns)

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 BEAMS = {"planar_beam": (8, 2), "spatial_cable": (12, 3)}
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def ancfgen(*args, env=None):

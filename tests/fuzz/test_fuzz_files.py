@@ -24,7 +24,7 @@ from ancfgen.runtime.errors import AncfgenError
 from fuzz_support import FUZZ, assert_clear_message
 from test_cache import run_child
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "generated" / "planar_beam"
 FILES = ["manifest.json", "planar_beam.c", "planar_beam.h"]
 JSON_VALUES = [None, 0, -1, 8, 9, 10**12, 1.5, "8", "", [], {}, [0], True, "planar_beam", "x" * 300]

@@ -1,9 +1,9 @@
-"""Shared settings of the fuzz suite (tests/test_fuzz_*.py).
+"""Shared settings of the fuzz suite (tests/fuzz/test_fuzz_*.py).
 
 CI runs FUZZ_EXAMPLES examples per boundary (default 150, derandomized so that a CI failure
 reproduces); a long run picks the count from the environment::
 
-    ANCFGEN_FUZZ_EXAMPLES=2000 python -m pytest tests/test_fuzz_*.py -q
+    ANCFGEN_FUZZ_EXAMPLES=2000 python -m pytest tests/fuzz -q
 
 The invariant at every boundary: no crash, no hang, no raw traceback; bad input gives an
 AncfgenError (or a documented subclass) whose message names the offending value; nothing is

@@ -15,7 +15,7 @@ from ancfgen.generator.prototype import PrototypeError
 from ancfgen.runtime.errors import AncfgenError
 from test_custom_prototype import definition
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture

@@ -732,7 +732,7 @@ def test_bench_kernels_times_every_plate_from_a_stress_free_reference():
     would give forces of ~1e8 there. Tiny batches; no timing is checked."""
     import sys
     from pathlib import Path
-    bench = Path(__file__).resolve().parent.parent / "benchmarks"
+    bench = Path(__file__).resolve().parents[3] / "benchmarks"
     sys.path.insert(0, str(bench))
     try:
         import bench_kernels

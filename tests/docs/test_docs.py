@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 FENCE = re.compile(r"^```([^\n]*)\n(.*?)^```[ \t]*$", re.S | re.M)
 CLI = [sys.executable, "-m", "ancfgen.generator.cli"]
 DOCS = [ROOT / "README.md"] + sorted(p for p in (ROOT / "docs").glob("*.md"))
@@ -29,20 +29,20 @@ OWN_TEST = {"custom_prototype.md"}  # executed block by block by tests/test_cust
 # command (as written, after splitting at &&) → (file that runs it, text that file must contain)
 ELSEWHERE = {
     'pip install ".[all]"': (".ci/run", 'pip install -q -c .ci/constraints.txt ".[all]"'),
-    "ancfgen demo": ("tests/test_examples.py", '"demo", "--quick"'),
+    "ancfgen demo": ("tests/examples/test_examples.py", '"demo", "--quick"'),
     "python -m pytest tests -n auto": (".ci/run", "python -m pytest tests -n auto"),
     "ancfgen generate --all": (".ci/run", "ancfgen generate --all --out generated"),
     "apt-get install libsuitesparse-dev libopenblas0-pthread": (".ci/run", "libsuitesparse-dev libopenblas0-pthread"),
     'pip install numpy "cython<3" setuptools wheel': (".ci/run", 'numpy "cython<3" setuptools wheel'),
-    "mpiexec -n 2 python my_model.py": ("tests/test_petsc.py", '[MPIEXEC, "-n", str(ranks), sys.executable'),
+    "mpiexec -n 2 python my_model.py": ("tests/runtime/engines/test_petsc.py", '[MPIEXEC, "-n", str(ranks), sys.executable'),
     "apt-get install petsc-dev slepc-dev pkg-config": (".ci/run", "petsc-dev slepc-dev pkg-config"),
     'PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc) pip install '
     '--no-build-isolation ".[mpi]"':
         (".ci/run", 'PETSC_DIR=$(pkg-config --variable=prefix PETSc) SLEPC_DIR=$(pkg-config --variable=prefix SLEPc) \\\n'
                     '        pip install -q -c .ci/constraints.txt --no-build-isolation ".[mpi]"'),
     "mpiexec -n 2 python docs/examples/parallel_plate.py":
-        ("tests/test_petsc.py", '"docs" / "examples" / "parallel_plate.py"'),
-    "sbatch docs/parallel.sbatch my_model.py": ("tests/test_docs.py", '["bash", "-n", str(ROOT / "docs" / "parallel.sbatch")]'),
+        ("tests/runtime/engines/test_petsc.py", '"docs" / "examples" / "parallel_plate.py"'),
+    "sbatch docs/parallel.sbatch my_model.py": ("tests/docs/test_docs.py", '["bash", "-n", str(ROOT / "docs" / "parallel.sbatch")]'),
 }
 # Not run: they need several hosts or a Slurm cluster (the batch script's syntax is checked below).
 NEEDS_CLUSTER = ("mpiexec --hostfile",)

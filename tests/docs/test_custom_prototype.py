@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "custom_prototype.md"
 EXAMPLE = "docs/examples/quintic_hermite.py"
 CLI = [sys.executable, "-m", "ancfgen.generator.cli"]
