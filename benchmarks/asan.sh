@@ -28,4 +28,4 @@ syms = open(m.path, "rb").read()
 assert b"__asan_" in syms and b"__ubsan_" in syms, f"{m.path} is not instrumented"
 print("instrumented native engine:", m.path)
 PY
-python -m pytest tests/test_native.py tests/test_checks.py tests/test_runtime.py -q -p no:cacheprovider "$@"
+python -m pytest tests/runtime/engines/test_native.py tests/runtime/system/test_validate.py tests/runtime/test_runtime.py -q -p no:cacheprovider "$@"

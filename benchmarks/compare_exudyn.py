@@ -31,7 +31,7 @@ Exudyn exposes no element kernels, so its figures are per element per Newton ite
 own solver timers, which include its assembly); scaling of the cost per static iteration and per
 dynamic step with n (n = 64 … 4096, fitted log–log exponent); a profile of where the time goes
 on both sides. ``--json`` writes everything, ``--plot`` draws time against n for both codes.
-``--smoke`` (used by tests/test_bench_smoke.py) runs the smallest case of each kind once.
+``--smoke`` (used by tests/integration/test_bench_smoke.py) runs the smallest case of each kind once.
 """
 from __future__ import annotations
 

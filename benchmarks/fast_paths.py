@@ -6,7 +6,7 @@ shared loop costs more than 5 % more).
 
 Prints one row per case: the best of ``--reps`` runs of each side on the same built system
 (kernels compiled, engine context built before timing), their ratio, and the iteration counts
-(equal by tests/test_fast_paths.py).
+(equal by tests/runtime/engines/test_fast_paths.py).
 """
 from __future__ import annotations
 

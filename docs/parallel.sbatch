@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A Slurm batch script for an ancfgen model on PETSc over MPI (docs/parallel.md).
-# Submit: sbatch docs/parallel.sbatch my_model.py      (tests/test_docs.py checks it parses: bash -n)
+# Submit: sbatch docs/parallel.sbatch my_model.py      (tests/docs/test_docs.py checks it parses: bash -n)
 #SBATCH --job-name=ancfgen-petsc
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=16        # one MPI rank per core; the kernels and MUMPS run one thread each

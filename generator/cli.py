@@ -201,7 +201,7 @@ def cmd_demo(args) -> int:
 
 def cmd_check(args) -> int:
     """``ancfgen check``: generator/check_cli.py parses its own options. An import statement, not a
-    module name in a string, so that tests/test_generator_structure.py sees the dependency."""
+    module name in a string, so that tests/generator/test_generator_structure.py sees the dependency."""
     from .check_cli import main as check_main
     return check_main(args.rest)
 

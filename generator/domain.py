@@ -209,7 +209,7 @@ _PACKED = PackedPolynomials(AREA_COORDINATES)
 # and 6 are Dunavant's rules (Int. J. Numer. Meth. Eng. 21 (1985) 1129–1148, 6 and 12 points, all
 # points interior, positive weights), re-solved here from his 15-digit values by Newton iterations on
 # the moment equations of every monomial up to the degree at 60 digits (residual < 1e-60) and
-# tabulated with 40 digits; tests/test_triangles.py re-checks exactness against
+# tabulated with 40 digits; tests/generator/library/test_triangles.py re-checks exactness against
 # ∫ L1^a L2^b L3^c dA = 2A a! b! c!/(a + b + c + 2)!.
 _R15 = sp.sqrt(15)
 TRIANGLE_RULES: dict[int, tuple[str, list]] = {

@@ -293,7 +293,7 @@ class _MemoLatexPrinter(LatexPrinter):
     Hessian. sympy prints each occurrence anew, and sorting the terms for printing dominated the
     generation of the triangles (the Specht triangle's formulas.md took ~2/3 of its generation).
     LatexPrinter keeps no state between sub-expressions, so a sub-expression prints the same
-    wherever it occurs, and the output is byte-identical (tests/test_determinism.py compares it).
+    wherever it occurs, and the output is byte-identical (tests/generator/test_determinism.py compares it).
     """
 
     def __init__(self, settings: dict) -> None:

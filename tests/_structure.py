@@ -1,6 +1,6 @@
 """Import graphs of a package's own modules, read from the source, and the cycles in them.
 
-Shared by the structure tests (tests/test_generator_structure.py; the runtime can use the same
+Shared by the structure tests (tests/generator/test_generator_structure.py; the runtime can use the same
 functions). Every ``import`` and ``from … import`` counts, at any depth: a function-level import is
 still a dependency, it only hides a cycle until the function runs. ``if TYPE_CHECKING:`` blocks are
 left out: they never run.

@@ -23,7 +23,7 @@ The result is C¹ across element edges (w cubic and ∂w/∂n linear along each 
 edge's two corners), complete to degree 2 (x²y and xy² have quadratic normal slopes on some edge and
 are excluded). On rectangles this is the space of the reduced Fraeijs de Veubeke quadrilateral (C¹
 cubics on the diagonal split with linear normal slopes); it is not compared here with a published
-stiffness matrix — tests/test_clough_felippa.py checks the defining properties directly.
+stiffness matrix — tests/generator/library/test_clough_felippa.py checks the defining properties directly.
 
 ANCF: per corner [r, r_x, r_y] (9 coordinates, as acm_plate), q node-major; energy ``plate_energy``
 (Green membrane strains, exact curvature n·r_ij). Quadrature per sub-triangle: membrane degree 4

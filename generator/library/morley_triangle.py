@@ -20,7 +20,7 @@ every σ_i ≠ 0). Two elements sharing an edge therefore share the same coordin
 no sign flip in assembly. The mid-side nodes are nodes of their own and carry only r_n.
 
 w (hence r) is continuous only at the vertices, with a non-zero mean jump along edges: the membrane
-part of the ANCF element is non-conforming (tests/test_triangles.py measures what this does);
+part of the ANCF element is non-conforming (tests/generator/library/test_triangles.py measures what this does);
 curvature is constant per element. ANCF: q = [r1, r2, r3, r_n4, r_n5, r_n6] (18 coordinates); energy
 ``plate_energy``; quadrature: membrane degree 4 (6 points: the Green strains are quadratic, so the
 membrane energy is integrated exactly), bending degree 2 (3 points; K_FEM,bend has a constant

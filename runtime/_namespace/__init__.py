@@ -20,7 +20,7 @@ until a name needs them. The full API is ``ancfgen.runtime`` (simulation) and
 __version__ = "0.1.0"
 
 # public name → "module:attribute", or "module" for a module. Adding a name is one line here and
-# one in the TYPE_CHECKING block below (tests/test_namespace.py checks that the two agree).
+# one in the TYPE_CHECKING block below (tests/runtime/test_namespace.py checks that the two agree).
 _NAMES = {
     # the model and its elements
     "Model": "ancfgen.runtime.model.model:Model",

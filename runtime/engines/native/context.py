@@ -52,7 +52,7 @@ K_REFRESH = 8  # 'contraction': refresh from this Newton iteration of a step on
 # iterations + 3.8 × refactorisations + 1 per step at n = 64 / 1024 / 4096: 5.73 / 5.72 / 5.75
 # (reference rule 5.74 / 7.07 / 10.2); K_COROT 6 → 5.95 … 5.96, 4 → 8.5; always from the 2nd
 # iteration → 6.18 / 7.01 / 8.91; ROT_FROM 4 → 5.73 / 6.14 / 6.95. A free steel strip spinning at
-# 4 rad/s (tests/test_corotated.py), n = 64 … 1024: 5.23 (reference 14.7; from the 3rd only: 13.7).
+# 4 rad/s (tests/runtime/engines/test_corotated.py), n = 64 … 1024: 5.23 (reference 14.7; from the 3rd only: 13.7).
 # THETA_ROT2 0.05 … 0.5 give the same counts on both.
 THETA_COROT = 0.5
 K_COROT = 5
