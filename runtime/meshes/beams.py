@@ -59,8 +59,11 @@ def element_vectors(element) -> set[str]:
     return {v for nd in el.node_dofs for v in nd}
 
 
-def _check_beam(element) -> None:
-    refuse_other_family(element, "add_beam_line / add_beam_arc", BEAM, "a centre-line beam element (r with r_x or d)")
+def _check_beam(element):
+    """The element (loaded once: each later lookup by name would resolve its folder again)."""
+    el = load(element)
+    refuse_other_family(el, "add_beam_line / add_beam_arc", BEAM, "a centre-line beam element (r with r_x or d)")
+    return el
 
 
 def _check_n(n: int) -> None:
@@ -70,7 +73,7 @@ def _check_n(n: int) -> None:
 
 def add_beam_line(model: Model, element, n: int, start: Sequence[float], end: Sequence[float], **section) -> BeamMesh:
     """n equal beam elements from ``start`` to ``end``."""
-    _check_beam(element)
+    element = _check_beam(element)
     _check_n(n)
     a, b = np.asarray(start, float), np.asarray(end, float)
     length = float(np.linalg.norm(b - a))
@@ -96,7 +99,7 @@ def add_beam_arc(model: Model, element, n: int, center: Sequence[float], radius:
 
     In 3D the circle lies in the plane normal to ``axis``; angle 0 points along the plane's first
     direction (x projected onto the plane, or y if the axis is along x)."""
-    _check_beam(element)
+    element = _check_beam(element)
     _check_n(n)
     if not np.isfinite(radius) or radius <= 0:
         raise ModelError(f"arc radius {show(radius)} must be > 0")
