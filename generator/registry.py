@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib
+import importlib.machinery
 import importlib.util
 import os
 import sys
@@ -48,6 +49,15 @@ def builtin_specs() -> dict[str, tuple[ElementSpec, str]]:
     return out
 
 
+class _SourceOnly(importlib.machinery.SourceFileLoader):
+    """A definition file compiled from its text every time: a cached .pyc is stale when the file was
+    edited within its timestamp's resolution (the check would then judge the old definition), and
+    writing one would leave a __pycache__ folder beside the user's file."""
+
+    def get_code(self, fullname):
+        return self.source_to_code(self.get_data(self.path), self.path)
+
+
 def load_file(path: str | os.PathLike) -> list[ElementSpec]:
     """Execute a user's prototype file and return its ELEMENTS (checked, not generated)."""
     path = Path(path)
@@ -55,7 +65,7 @@ def load_file(path: str | os.PathLike) -> list[ElementSpec]:
         raise DefinitionError(f"{path}: no such prototype file")
     # fsencode: a file name that is not valid UTF-8 arrives with surrogate escapes, which .encode() refuses
     modname = "ancfgen_user_" + hashlib.sha256(os.fsencode(path.resolve())).hexdigest()[:16]
-    spec = importlib.util.spec_from_file_location(modname, path)
+    spec = importlib.util.spec_from_file_location(modname, path, loader=_SourceOnly(modname, str(path)))
     if spec is None or spec.loader is None:
         raise DefinitionError(f"{path}: not a Python file")
     module = importlib.util.module_from_spec(spec)
