@@ -55,7 +55,6 @@ class Engine:
     title: ClassVar[str] = ""  # for messages: "the Python engine"
     features: ClassVar[frozenset[str]] = frozenset()
     fast_paths: ClassVar[frozenset[str]] = frozenset()  # whole loops run in the engine's own code
-    distributed: ClassVar[bool] = False  # vectors split over MPI ranks (every rank runs the loops)
     use_fast_paths: bool = True  # False: the shared loops run on this engine's primitives (tests, benchmarks)
 
     def __init__(self, system):
@@ -98,9 +97,6 @@ class Engine:
 
     def dot(self, x, y) -> float:
         return float(x @ y)
-
-    def zeros(self):
-        return np.zeros(self.system.free.size)
 
     # ------------------------------------------------------------------ operators
     def external(self):
@@ -194,7 +190,7 @@ def _lacks(cls: type[Engine], missing: list[str], needs: set[str]) -> str:
 
 
 def _who_has(needs: set[str]) -> str:
-    have = [n for n in ENGINES if needs <= engine_class(n).features] if "petsc" not in needs else []
+    have = [n for n in ENGINES if needs <= engine_class(n).features]
     return f"engines with it: {', '.join(map(repr, have))}" if have else "no engine has it"
 
 

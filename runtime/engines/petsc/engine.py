@@ -380,7 +380,6 @@ class PetscEngine(Engine):
     name = "petsc"
     title = "PETSc"
     features = frozenset({"static", "dynamic", "eigen", "refresh:reference"})
-    distributed = True
 
     @classmethod
     def usable(cls, system, explicit: bool) -> bool:
@@ -437,11 +436,6 @@ class PetscEngine(Engine):
 
     def dot(self, x, y) -> float:
         return float(x.dot(y))
-
-    def zeros(self):
-        X = self.ctx.x.duplicate()
-        X.set(0.0)
-        return X
 
     def on_root(self) -> bool:
         return self.ctx.rank == 0
