@@ -4,8 +4,9 @@ generalized-α time loop run whole in C as declared fast paths.
 Primitives (``forces``, ``factorise``, ``solve``) call the engine's C assembly and band LDLᵀ/LU
 or CHOLMOD (c/assembly.c, c/band.c; the context of runtime/engines/native/context.py), so the
 shared loops of runtime/solvers/ run on them unchanged. The fast paths (c/loops.c) are the same
-loops written in C: on small beam models the shared loop's Python overhead per iteration is
-several times the C work (benchmarks/bench_runtime.py, section "fast path"), so the solvers
+loops written in C: the shared loop's Python per iteration costs 1.06× (a plate's static
+solve, where the factorisation dominates) to 11× (a 16-element pendulum) the C loop's time
+(benchmarks/fast_paths.py), so the solvers
 call them when the request fits (``static_newton``, ``run_dynamic``), and tests prove that
 they take the same iterations as the shared loop over these primitives.
 
