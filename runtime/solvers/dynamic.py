@@ -78,9 +78,9 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     run = _Run(system, t_end, h, params, newton == "full", Tolerances(atol, rtol, max_iter),
                h / 64 if min_step is None else min_step, outputs, int(save_every))
     with select(system, engine, {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set())).lease() as eng:
-        if refresh is None:
-            auto_corot = engine == "auto" and newton == "modified" and "refresh:corotated" in eng.features
-            refresh = "corotated" if auto_corot else "reference"
+        fast = "dynamic" in eng.fast_paths and eng.use_fast_paths
+        if refresh is None:  # 'corotated' exists in the native engine's C loop only
+            refresh = "corotated" if engine == "auto" and newton == "modified" and fast else "reference"
         progress = (t_end / h > 20000) if progress is None else progress
         run.bar = Progress(t_end, progress and eng.on_root())
         run.rec = Recorder([system.label(i) for i in outputs], output_file, write=eng.on_root())
@@ -89,7 +89,7 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
         v = np.zeros(system.n) if v0 is None else v0.copy()
         v[system.fixed_idx] = 0.0
         try:
-            if "dynamic" in eng.fast_paths and eng.use_fast_paths:
+            if fast:
                 res = run.fast(eng, q, v, refresh, chunked=output_file is not None or bool(progress))
             else:
                 if refresh != "reference":
