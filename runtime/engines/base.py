@@ -38,12 +38,6 @@ ENGINES = {
 }
 AUTO_ORDER = ("native", "python")  # what 'auto' tries; PETSc runs only when asked (under mpiexec)
 
-# Features an engine may declare. 'static', 'dynamic', 'eigen': the problems it solves;
-# 'refresh:<rule>': modified-Newton refresh rules of the time loop ('reference' is the shared
-# loop's, the others exist in a fast path only).
-FEATURES = ("static", "dynamic", "eigen", "refresh:reference", "refresh:contraction", "refresh:corotated")
-
-
 class NonFiniteMatrix(ArithmeticError):
     """The iteration matrix holds NaN or inf (a diverging iterate): the Newton iteration fails."""
 
@@ -53,6 +47,8 @@ class Engine:
 
     name: ClassVar[str] = ""
     title: ClassVar[str] = ""  # for messages: "the Python engine"
+    # what it solves ('static', 'dynamic', 'eigen') and the time loop's modified-Newton refresh
+    # rules it has ('refresh:reference' is the shared loop's; the others exist in a C loop only)
     features: ClassVar[frozenset[str]] = frozenset()
     fast_paths: ClassVar[frozenset[str]] = frozenset()  # whole loops run in the engine's own code
     use_fast_paths: bool = True  # False: the shared loops run on this engine's primitives (tests, benchmarks)

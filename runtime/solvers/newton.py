@@ -71,7 +71,6 @@ class Outcome:
     converged: bool
     iterations: int = 0
     factorizations: int = 0
-    f: object = None  # f(q) at the last evaluation (the time loop's f(q_n+1) before its update)
 
 
 def newton(eng: Engine, x, residual: Callable, rule, tol: Tolerances, *,
@@ -86,7 +85,6 @@ def newton(eng: Engine, x, residual: Callable, rule, tol: Tolerances, *,
     refresh, inc_prev = rule.first(eng), 0.0
     for it in range(1, tol.max_iter + 1):
         R, f = residual(x, refresh)
-        out.f = f
         rnorm = eng.norm(R)
         if not math.isfinite(rnorm):
             out.iterations = it  # counted, as where the solve runs on (the C loops)
@@ -126,12 +124,11 @@ def newton(eng: Engine, x, residual: Callable, rule, tol: Tolerances, *,
                 return out
             # the residual test: ‖R(x)‖ ≤ rtol_residual · max(‖λF‖, ‖f‖ at this iteration's start)
             ref = max(residual_scale(f), 1e-300)
-            R1, out.f = residual(x, False)
+            R1, _ = residual(x, False)
             if eng.norm(R1) <= tol.rtol_residual * ref:
                 out.converged = True
                 return out
-        refreshed = refresh
-        refresh = rule.next(it, refreshed, inc, inc_prev)
+        refresh = rule.next(it, refresh, inc, inc_prev)
         inc_prev = inc
     eng.factors_for = None  # not converged: the next attempt (a smaller step) starts afresh
     return out

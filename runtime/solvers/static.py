@@ -10,6 +10,7 @@ The loops are this module's and runtime/solvers/newton.py's, on any engine's pri
 """
 from __future__ import annotations
 
+import dataclasses
 import logging
 
 import numpy as np
@@ -109,6 +110,6 @@ def _load_step(eng, q: np.ndarray, lam: float, tol: Tolerances, rule: Contractio
         history.append(Iteration(lam, done + it, inc, rnorm))
 
     out = newton(eng, eng.vector(q), residual, rule,
-                 Tolerances(tol.atol, tol.rtol, tol.max_iter - done, tol.criterion, tol.rtol_residual),
+                 dataclasses.replace(tol, max_iter=tol.max_iter - done),
                  on_iteration=record, residual_scale=lambda f: max(eng.norm(lamF), eng.norm(f)))
     return eng.full(out.x), out.converged

@@ -64,7 +64,11 @@ class NativeEngine(SerialEngine):
     def __init__(self, system, ctx: _Context | None = None):
         super().__init__(system)
         self.ctx = ctx or _Context(system)
+        # the all-coordinate q and f the C primitives read and write, with their pointers made once
+        self._q = system.full(np.zeros(system.free.size))
         self._f = np.zeros(system.n)
+        self._pq = self.ctx.ffi.from_buffer("double[]", self._q)
+        self._pf = self.ctx.ffi.from_buffer("double[]", self._f)
         self._status = OK
         self._lu = None  # the pivoted LU of a matrix CHOLMOD refused (sparse storage)
         self._perm = system.pattern.perm  # band row i holds free coordinate perm[i]
@@ -87,8 +91,8 @@ class NativeEngine(SerialEngine):
     # ------------------------------------------------------------------ primitives
     def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
         ctx, s = self.ctx, self.system
-        q = self._q = np.ascontiguousarray(self.full(x))
-        pq, pf = ctx.ffi.from_buffer("double[]", q), ctx.ffi.from_buffer("double[]", self._f)
+        self._q[s.free] = x  # the fixed coordinates keep their prescribed values
+        pq, pf = self._pq, self._pf
         if tangent:
             self._status = int(ctx.lib.anc_tangent_factor(ctx.S, pq, pf, float(c_f), float(c_m)))
             self._coef = (c_f, c_m)
