@@ -573,6 +573,7 @@ def publish(rendered: RenderedElement, out_root: str | os.PathLike) -> Path:
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
-    from ancfgen.runtime.kernels.element import forget_lookups
-    forget_lookups()  # the new folder may shadow an element this process already looked up by name
+    from ancfgen.runtime.kernels import constraint, element
+    element.forget_lookups()  # the new folder may shadow an element or constraint this process already looked up
+    constraint.forget_lookups()
     return final

@@ -121,6 +121,10 @@ class Engine:
     def solve_mass(self, b):
         raise NotImplementedError
 
+    def kinetic_energy(self, v) -> float:
+        """½ vᵀ M v."""
+        return 0.5 * self.dot(v, self.mass_times(v))
+
     def strain_energy(self, x) -> float:
         return self.system.strain_energy(self.full(x))
 

@@ -32,6 +32,7 @@ import scipy.sparse as sps
 
 from ..errors import SingularModelError
 from .base import NonFiniteMatrix, SerialEngine
+from .saddle import NativeSaddle
 
 log = logging.getLogger("ancfgen")
 
@@ -54,7 +55,8 @@ class MultiplierEngine(SerialEngine):
         self._D = None
         self._Kdiag = None
         self._Adense = None
-        self._native = _NativeSaddle.make(self) if self.nx + self.nl <= self.DENSE_MAX and self.use_native else None
+        self._native = NativeSaddle.make(self) if self.use_native else None
+        self._dense_native = self._native is not None and self.nx + self.nl <= self.DENSE_MAX
 
     # ------------------------------------------------------------------ vectors
     def vector(self, q: np.ndarray):
@@ -110,16 +112,11 @@ class MultiplierEngine(SerialEngine):
             self._M = (Mc.row.astype(np.int64), Mc.col.astype(np.int64), Mc.data)
         return self._pairs
 
-    def _native_forces(self, q, lam, tangent: bool, c_f: float, c_m: float):
+    def _native_forces(self, x, q, tangent: bool, c_f: float, c_m: float):
         """forces() through the C assembly (runtime/engines/saddle.c): the dense path in one call."""
         nat = self._native
-        N = self.nx + self.nl
         scale = self._scale(c_f, c_m) if tangent else 1.0
-        nat.q[:] = q  # into the buffers whose pointers were made once (_NativeSaddle)
-        nat.lam[:lam.size] = lam
-        nat.lib.saddle_forces(N, self.nx, nat.pq, nat.plam, c_f, c_m, scale, nat.n_sets, nat.sets, nat.n_kinds,
-                              nat.kinds, nat.pM, 1 if tangent else 0, nat.pout, nat.pA)
-        out = nat.out.copy()
+        out = nat.forces(x, tangent, c_f, c_m, scale)
         Fq = self._follower(q)
         if Fq is not None:
             out[:self.nx] -= Fq[self.system.free]
@@ -140,8 +137,8 @@ class MultiplierEngine(SerialEngine):
         s, mb = self.system, self.mb
         q = self.full(x)
         lam = x[self.nx:]
-        if self._native is not None and (not tangent or self._Kdiag is not None or c_m != 0.0):
-            return self._native_forces(q, lam, tangent, c_f, c_m)
+        if self._dense_native and (not tangent or self._Kdiag is not None or c_m != 0.0):
+            return self._native_forces(x, q, tangent, c_f, c_m)
         f = np.zeros(s.n)
         for sd in s.sets:
             sd.gather(q)
@@ -189,6 +186,26 @@ class MultiplierEngine(SerialEngine):
             self._D = self._scale(c_f, c_m)
             self._Gf = (gr, gc, gv)
         return out
+
+    @property
+    def fast_paths(self) -> frozenset:  # type: ignore[override]
+        """The time loop with each step's Newton iteration in C (runtime/engines/saddle.py), where the C
+        assembly exists and no torque acts (their tangent is not symmetric; the Python path has it)."""
+        return frozenset({"dynamic"}) if self._native is not None and not self.mb.has_torques else frozenset()
+
+    def run_dynamic(self, q, v, **kw) -> dict:
+        from .saddle import run_dynamic
+        return run_dynamic(self, q, v, **kw)
+
+    def kinetic_energy(self, v) -> float:
+        if self._native is not None:
+            return self._native.kinetic_energy(v)
+        return SerialEngine.kinetic_energy(self, v)
+
+    def strain_energy(self, x) -> float:
+        if self._native is not None:
+            return self._native.strain_energy(x)
+        return SerialEngine.strain_energy(self, x)
 
     def _load_triplets(self, q):
         return self.mb.torque_tangent(q)
@@ -254,7 +271,7 @@ class MultiplierEngine(SerialEngine):
         return y
 
     def mass_times(self, x):
-        M = self._native.M if self._native is not None else self.Mf
+        M = self.Mf
         out = np.zeros(self.nx + self.nl)
         out[:self.nx] = M @ x[:self.nx]
         return out
@@ -263,12 +280,27 @@ class MultiplierEngine(SerialEngine):
         """[M Gᵀ; G 0]⁻¹ [rhs_x; rhs_l], scaled as in ``factorise``."""
         from scipy.sparse.linalg import splu
         mbar = float(np.abs(self.Mf.diagonal()).mean()) if self.nx else 1.0
-        A = sps.bmat([[self.Mf, mbar * Gf.T], [mbar * Gf, None]], format="csc")
-        try:
-            lu = splu(A)
-        except RuntimeError:
-            raise SingularModelError(self._singular_message(Gf)) from None
-        y = lu.solve(np.concatenate([rhs_x, mbar * rhs_l]))
+        N = self.nx + self.nl
+        b = np.concatenate([rhs_x, mbar * rhs_l])
+        if N <= self.DENSE_MAX:  # a small mechanism: dense LU (the sparse set-up costs ~10× more here)
+            A = np.zeros((N, N))
+            A[:self.nx, :self.nx] = self.Mf.toarray()
+            Gd = mbar * (Gf.toarray() if sps.issparse(Gf) else np.asarray(Gf))
+            A[self.nx:, :self.nx] = Gd
+            A[:self.nx, self.nx:] = Gd.T
+            from scipy.linalg import lapack
+            lu, piv, info = lapack.dgetrf(A)
+            d = np.abs(np.diag(lu))
+            if info != 0 or d.min(initial=np.inf) <= 1e-13 * max(d.max(initial=0.0), 1e-300):
+                raise SingularModelError(self._singular_message(Gf))
+            y = lapack.dgetrs(lu, piv, b)[0]
+        else:
+            A = sps.bmat([[self.Mf, mbar * Gf.T], [mbar * Gf, None]], format="csc")
+            try:
+                lu = splu(A)
+            except RuntimeError:
+                raise SingularModelError(self._singular_message(Gf)) from None
+            y = lu.solve(b)
         if not np.all(np.isfinite(y)):
             raise SingularModelError(self._singular_message(Gf))
         y[self.nx:] *= mbar
@@ -286,6 +318,8 @@ class MultiplierEngine(SerialEngine):
         (M-orthogonally, when they violate it), then accelerations and multipliers from the
         saddle-point problem. Returns (y with λ_0, a)."""
         s, mb = self.system, self.mb
+        if self._native is not None:
+            self._native.drop_factors()  # a run starts with a fresh iteration matrix, as the Python path
         q, v = self.full(x), self.full(vx, fixed=False)
         phi, G = mb.jacobian(q)
         Gf = G[:, s.free]
@@ -362,96 +396,16 @@ def constraint_diagnosis(labels: list[str], Gf) -> str:
             "joint closing a planar loop needs no extra rotation lock), or start away from the singular position")
 
 
-def _power(eng: MultiplierEngine, x, vx) -> float:
-    """The power of the drivers and of the loads in time: λᵀΦ_t + F_t(q, t)·v."""
-    q, v = eng.full(x), eng.full(vx, fixed=False)
+def _power(eng: MultiplierEngine, x, vx, dt: float = 1e-5) -> float:
+    """The power of the drivers and of the loads in time: λᵀΦ_t + F_t(q, t)·v (Φ_t by central
+    differences of the drivers over ±dt)."""
     mb = eng.mb
-    phi_t, _ = mb.time_derivatives(q, mb.t)
-    P = float(eng.multipliers(x) @ phi_t)
+    if eng._native is not None:  # Φ_t in C: the drivers evaluated at t ± dt here, the kernels there
+        mb.set_time_pm(dt)
+        P = float(x[eng.nx:] @ eng._native.phi_t(x, dt)) if any(kd.driven for kd in mb.kinds) else 0.0
+    else:
+        phi_t, _ = mb.time_derivatives(eng.full(x), mb.t, dt)
+        P = float(eng.multipliers(x) @ phi_t)
     if mb.loads:
-        P += float(mb.external(q) @ v)
+        P += float(mb.external(eng.full(x)) @ eng.full(vx, fixed=False))
     return P
-
-
-class _NativeSaddle:
-    """The structs and buffers of runtime/engines/saddle.c for one system (None when it cannot be
-    built: the numpy path runs)."""
-
-    @classmethod
-    def make(cls, eng: MultiplierEngine) -> "_NativeSaddle | None":
-        try:
-            return cls(eng)
-        except Exception as exc:  # a missing compiler, a kernel without a symbol: the numpy path is exact too
-            log.info("multiplier engine: the C assembly is unavailable (%s); using numpy", exc)
-            return None
-
-    def __init__(self, eng: MultiplierEngine):
-        from pathlib import Path
-
-        from ..kernels.compile import load_module
-        src = (Path(__file__).with_name("saddle.c")).read_text(encoding="utf-8")
-        cdef = src.split("/* BEGIN CDEF */", 1)[1].split("/* END CDEF */", 1)[0]
-        mod = load_module("ancfgen_saddle", src, cdef)
-        self.ffi, self.lib = ffi, lib = mod.ffi, mod.lib
-        s, mb = eng.system, eng.mb
-        keep = self._keep = []
-
-        def arr(a, dtype=np.float64):
-            a = np.ascontiguousarray(a, dtype=dtype)
-            keep.append(a)
-            return a
-
-        def p(a, ctype="double"):
-            c = ffi.from_buffer(f"{ctype}[]", a)
-            keep.append(c)
-            return c
-
-        def address(lib_, ffi_, name):
-            return int(ffi_.cast("uintptr_t", ffi_.addressof(lib_, name)))
-
-        # the arrays have at least one (unused) entry; the counts passed to C are the real ones
-        self.n_sets, self.n_kinds = len(s.sets), len(mb.kinds)
-        self.sets = ffi.new("SaddleSet[]", max(len(s.sets), 1))
-        for k, sd in enumerate(s.sets):
-            el = sd.el
-            st = self.sets[k]
-            st.n_el, st.ndof = sd.n, el.ndof
-            st.force = address(el.lib, el.ffi, el.manifest["kernels"]["force"]["symbol"])
-            st.jac = address(el.lib, el.ffi, el.manifest["kernels"]["jacobian"]["symbol"])
-            st.dof = p(arr(sd.dof_map, np.int64), "int64_t")
-            st.red = p(arr(s.reduced[sd.dof_map], np.int64), "int64_t")
-            st.e0, st.par = p(arr(sd.e0)), p(arr(sd.par))
-            st.qe = p(arr(np.zeros((sd.n, el.ndof))))
-            st.fe = p(arr(np.zeros((sd.n, el.ndof))))
-            st.Ke = p(arr(np.zeros((sd.n, el.ndof, el.ndof))))
-        self.kinds = ffi.new("SaddleKind[]", max(len(mb.kinds), 1))
-        for k, kd in enumerate(mb.kinds):
-            ck = self.kinds[k]
-            c = kd.k
-            ck.n, ck.n_eq, ck.n_w, ck.linear, ck.first = kd.n, c.n_eq, c.n_w, int(c.linear), kd.first
-            ck.nnz = int(kd.c_row.size)
-            ck.jac = address(c.module.lib, c.module.ffi, f"{c.name}_jacobian")
-            ck.hess = address(c.module.lib, c.module.ffi, f"{c.name}_hessian")
-            ck.c_row = p(arr(kd.c_row, np.int64), "int64_t")
-            ck.c_col = p(arr(kd.c_col, np.int64), "int64_t")
-            ck.c_red = p(arr(s.reduced[kd.c_col], np.int64), "int64_t")
-            ck.inst_start = p(arr(np.searchsorted(kd.c_inst, np.arange(kd.n + 1)), np.int64), "int64_t")
-            ck.c_val, ck.w0 = p(arr(kd.c_val)), p(arr(kd.w0))
-            if not kd.par.flags.c_contiguous:
-                raise ValueError("constraint parameters are not contiguous")
-            ck.par = p(kd.par)  # the drivers write into this array in place (set_time)
-            ck.w = p(arr(np.zeros((kd.n, c.n_w))))
-            ck.phi = p(arr(np.zeros((kd.n, c.n_eq))))
-            ck.J = p(arr(np.zeros((kd.n, c.n_eq, c.n_w))))
-            ck.H = p(arr(np.zeros((kd.n, c.n_w, c.n_w))))
-        N = eng.nx + eng.nl
-        self.M = arr(eng.Mf.toarray())
-        self.pM = p(self.M)
-        self.out = arr(np.zeros(N))
-        self.pout = p(self.out)
-        self.A = arr(np.zeros((N, N)))
-        self.pA = p(self.A)
-        self.q = arr(np.zeros(s.n))
-        self.pq = p(self.q)
-        self.lam = arr(np.zeros(max(eng.nl, 1)))
-        self.plam = p(self.lam)

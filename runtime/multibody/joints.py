@@ -107,7 +107,11 @@ def element_point(model: "Model", element_set, e: int, xi: Sequence[float]) -> M
 
 
 def _angle_drive(theta: Callable[[float], float]) -> Callable[[float], dict]:
-    return lambda t: {"c": math.cos(theta(t)), "s": math.sin(theta(t))}
+    def drive(t: float) -> dict:
+        th = theta(t)
+        return {"c": math.cos(th), "s": math.sin(th)}
+
+    return drive
 
 
 def _check_smooth(f: Callable[[float], float], what: str, t_probe=(0.0, 0.25, 0.5, 1.0, 2.0)) -> None:

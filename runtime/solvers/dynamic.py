@@ -83,7 +83,8 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     with select(system, engine, {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set())).lease() as eng:
         fast = "dynamic" in eng.fast_paths and eng.use_fast_paths
         if refresh is None:  # 'corotated' exists in the native engine's C loop only
-            refresh = "corotated" if engine == "auto" and newton == "modified" and fast else "reference"
+            refresh = "corotated" if engine == "auto" and newton == "modified" and fast and \
+                "refresh:corotated" in eng.features else "reference"
         progress = (t_end / h > 20000) if progress is None else progress
         run.bar = Progress(t_end, progress and eng.on_root())
         run.rec = Recorder([system.label(i) for i in outputs], output_file, write=eng.on_root(), loads=loads)
@@ -200,7 +201,7 @@ class _Run:
         return self.result(state, step_no, iters, facts, reductions, wall0)
 
     def record(self, eng, t: float, x, v) -> None:
-        T = 0.5 * eng.dot(v, eng.mass_times(v))
+        T = eng.kinetic_energy(v)
         self.rec.add(t, eng.values(x, self.outputs), T, eng.strain_energy(x), eng.gravity_potential(x))
         lam = eng.multipliers(x)
         if lam is not None:  # joint reactions and the position-level violation, per saved step
@@ -223,6 +224,9 @@ class _Run:
                               chunked=chunked)
         a = out["a"]
         status = out.get("status")
+        if "multibody" in out:  # an engine with multipliers: its reactions, coordinates, power and violation
+            lam, states, power, self.violation = out["multibody"]
+            self.lam, self.states, self.power = list(lam), list(states), list(power)
         if status == "initial":
             raise ConvergenceError("the initial acceleration is not finite (check the model's loads and state)",
                                    state=State(0.0, q.copy(), v.copy(), a.copy()))

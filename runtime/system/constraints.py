@@ -63,17 +63,20 @@ class _Kind:
                 self.par[i, k.params.index(p)] = v
         self.driven = [(i, inst) for i, inst in enumerate(instances) if inst.drive is not None]
         self.drive_cols = [k.params.index(p) for p in k.drive]
+        self.par_p, self.par_m = self.par.copy(), self.par.copy()  # the driven ones at t ± δ (set_time_pm)
         self.first = first_eq
         self.n_eq = self.n * k.n_eq
 
-    def set_time(self, t: float) -> None:
+    def set_time(self, t: float, par: np.ndarray | None = None) -> None:
+        """The driven parameters at t, into ``par`` (default: the parameters the kernels use)."""
+        par = self.par if par is None else par
         for i, inst in self.driven:
             v = inst.drive(t)
             for col, p in zip(self.drive_cols, self.k.drive):
                 x = float(v[p])
                 if not math.isfinite(x):
                     raise ModelError(f"{inst.name}: the driver gave {p} = {x} at t = {t}")
-                self.par[i, col] = x
+                par[i, col] = x
 
     def w(self, q: np.ndarray) -> np.ndarray:
         # C q as one bincount over C's entries (a sparse product costs ~10× more at these sizes)
@@ -144,6 +147,13 @@ class Multibody:
         self.t = float(t)
         for kd in self.kinds:
             kd.set_time(self.t)
+
+    def set_time_pm(self, dt: float) -> None:
+        """The driven parameters at t ± dt into each driven kind's ``par_p`` / ``par_m`` (for Φ_t in C)."""
+        for kd in self.kinds:
+            if kd.driven:
+                kd.set_time(self.t + dt, kd.par_p)
+                kd.set_time(self.t - dt, kd.par_m)
 
     def _amplitude(self, ld, t: float | None) -> float:
         t = self.t if t is None else t

@@ -392,10 +392,34 @@ def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monke
     monkeypatch.setattr(MultiplierEngine, "use_native", False)
     a = run()
     monkeypatch.setattr(MultiplierEngine, "use_native", True)
-    b = run()
+    b = run()  # the C loop (runtime/engines/saddle.py) where no torque acts, else the C assembly
     assert (a.newton_iterations, a.factorizations) == (b.newton_iterations, b.factorizations)
     assert np.allclose(a.multibody.q, b.multibody.q, rtol=0, atol=1e-12)
-    assert np.allclose(a.multibody.multipliers, b.multibody.multipliers, rtol=1e-8, atol=1e-8)
+    # the multipliers converge only through the coordinates (the increment criterion excludes them), so
+    # two LU implementations leave them apart by about cond(A)·ε: here ~2e-8 of their largest value
+    scale = np.abs(a.multibody.multipliers).max()
+    assert np.abs(a.multibody.multipliers - b.multibody.multipliers).max() <= 1e-7 * scale
+
+
+@pytest.mark.parametrize("n", [4, 16])  # 4: a dense LU; 16: the band LU after reverse Cuthill–McKee
+def test_the_c_time_loop_takes_the_shared_loops_iterations_and_results(n, monkeypatch):
+    from ancfgen.examples import slider_crank
+    from ancfgen.runtime.engines.multipliers import MultiplierEngine
+    from ancfgen.runtime.engines.saddle import LAPACK_BAND, LAPACK_DENSE
+
+    monkeypatch.setattr(MultiplierEngine, "use_fast_paths", False)  # the shared loop on the C primitives
+    a = slider_crank.simulate(n, 1e-4, 0.003)["result"]
+    monkeypatch.setattr(MultiplierEngine, "use_fast_paths", True)
+    r = slider_crank.simulate(n, 1e-4, 0.003)
+    b = r["result"]
+    eng = r["result"].multibody._system.engines["python"]
+    assert eng._native.fast.storage == (LAPACK_DENSE if n == 4 else LAPACK_BAND)
+    assert (a.newton_iterations, a.factorizations, a.steps) == (b.newton_iterations, b.factorizations, b.steps)
+    assert np.abs(a.multibody.q - b.multibody.q).max() <= 1e-12
+    assert np.abs(a.multibody.multipliers - b.multibody.multipliers).max() <= 1e-9 * np.abs(a.multibody.multipliers).max()
+    for x, y in ((a.kinetic, b.kinetic), (a.strain, b.strain), (a.multibody.work, b.multibody.work)):
+        assert np.abs(x - y).max() <= 1e-12 * max(np.abs(x).max(), 1e-300)
+    assert b.multibody.violation <= 1e-12 and a.multibody.violation == pytest.approx(b.multibody.violation, abs=1e-15)
 
 
 def test_stiff_spatial_pendulum_of_body_beams_with_a_welded_tip_body_swings_as_the_rigid_one():
