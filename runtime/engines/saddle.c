@@ -222,6 +222,70 @@ static int lu_small(int N, double *A, int *ipiv)
     return info;
 }
 
+/* Band LU with partial pivoting in LAPACK's band storage (dgbtf2's algorithm, unblocked): entry
+ * (i, j) at ab[kv + i − j + j·ldab], kv = kl + ku, the first kl rows for the fill-in of U (zero on
+ * entry: the assembly clears ab). A mechanism's band is narrow (kl ≈ 10–15), where OpenBLAS's
+ * blocked dgbtrf costs ~10× this loop. ipiv 1-based. Returns 0 or the first zero pivot (1-based). */
+static int lu_band(int n, int kl, int ku, double *ab, int ldab, int *ipiv)
+{
+    const int kv = kl + ku;
+    int info = 0, ju = 0;
+    for (int j = 0; j < n; ++j) {
+        double *cj = ab + (int64_t)j * ldab + kv;  /* cj[i] = A(j + i, j) */
+        const int km = kl < n - 1 - j ? kl : n - 1 - j;
+        int p = 0;
+        double big = fabs(cj[0]);
+        for (int i = 1; i <= km; ++i)
+            if (fabs(cj[i]) > big) { big = fabs(cj[i]); p = i; }
+        ipiv[j] = j + p + 1;
+        if (big == 0.0) { if (!info) info = j + 1; continue; }
+        const int last = j + ku + p < n - 1 ? j + ku + p : n - 1;
+        ju = last > ju ? last : ju;
+        if (p != 0)
+            for (int c = j; c <= ju; ++c) {  /* rows j and j + p, columns j … ju */
+                double *a = ab + kv + j - c + (int64_t)c * ldab, *b = a + p;
+                const double t = *a; *a = *b; *b = t;
+            }
+        if (km == 0)
+            continue;
+        const double inv = 1.0 / cj[0];
+        for (int i = 1; i <= km; ++i)
+            cj[i] *= inv;
+        for (int c = j + 1; c <= ju; ++c) {
+            double *restrict col = ab + kv + j - c + (int64_t)c * ldab;  /* col[i] = A(j + i, c) */
+            const double u = col[0];
+            if (u == 0.0)
+                continue;
+            for (int i = 1; i <= km; ++i)
+                col[i] -= cj[i] * u;
+        }
+    }
+    return info;
+}
+
+/* b ← A⁻¹ b with lu_band's factors (dgbtrs without transposition). */
+static void solve_band(int n, int kl, int ku, const double *ab, int ldab, const int *ipiv, double *b)
+{
+    const int kv = kl + ku;
+    for (int j = 0; j < n - 1; ++j) {
+        const int lm = kl < n - 1 - j ? kl : n - 1 - j;
+        const int p = ipiv[j] - 1;
+        if (p != j) { const double t = b[j]; b[j] = b[p]; b[p] = t; }
+        const double bj = b[j];
+        const double *l = ab + (int64_t)j * ldab + kv;
+        for (int i = 1; i <= lm; ++i)
+            b[j + i] -= l[i] * bj;
+    }
+    for (int j = n - 1; j >= 0; --j) {
+        const double *u = ab + (int64_t)j * ldab + kv - j;  /* u[i] = A(i, j) */
+        b[j] /= u[j];
+        const double bj = b[j];
+        const int i0 = j - kv > 0 ? j - kv : 0;
+        for (int i = i0; i < j; ++i)
+            b[i] -= u[i] * bj;
+    }
+}
+
 #define LU_SMALL 128  /* up to this N the unblocked LU above, above it LAPACK's blocked dgetrf */
 
 /* LU with partial pivoting (LAPACK), then the pivot test of the Python path: every |U_jj| above
@@ -237,7 +301,7 @@ int saddle_factor(SaddleCtx *C)
     const double *d0;
     if (C->storage == 2) {
         int kl = C->kl, ku = C->ku, ldab = C->ldab;
-        ((gbtrf_fn)C->gbtrf)(&N, &N, &kl, &ku, A, &ldab, C->ipiv, &info);
+        info = lu_band(N, kl, ku, A, ldab, C->ipiv);
         d0 = A + kl + ku;
         dstep = ldab;
     } else if (N <= LU_SMALL) {
@@ -271,8 +335,7 @@ int saddle_solve(SaddleCtx *C, double *b)
     for (int i = 0; i < N; ++i)
         y[C->perm[i]] = b[i];
     if (C->storage == 2) {
-        int kl = C->kl, ku = C->ku, ldab = C->ldab;
-        ((gbtrs_fn)C->gbtrs)(&tr, &N, &kl, &ku, &one, C->A, &ldab, C->ipiv, y, &N, &info);
+        solve_band(N, C->kl, C->ku, C->A, C->ldab, C->ipiv, y);
     } else {
         ((getrs_fn)C->getrs)(&tr, &N, &one, C->A, &N, C->ipiv, y, &N, &info);
     }
