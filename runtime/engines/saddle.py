@@ -25,7 +25,7 @@ DENSE, LAPACK_DENSE, LAPACK_BAND = 0, 1, 2
 PIVOT_TOL = 1e-13  # |U_jj| ≤ PIVOT_TOL · max |U_jj|: singular (the Python path's test)
 # stored entries of the band (ldab·N) against N² above which the dense LU is used instead
 BAND_FRACTION = 0.5
-SMALL = 40  # unknowns up to which the fast path's matrix is dense without looking for a band
+SMALL = 64  # unknowns up to which the fast path's matrix is dense without looking for a band
 
 
 def lapack_addresses() -> dict[str, int]:

@@ -8,6 +8,7 @@ from the user's f(t) in ``set_time``, once per time step, never from C.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -37,13 +38,16 @@ class _Kind:
                         rows.append(i * k.n_w + j * m + c)
                         cols.append(system.slot_of[(node, vec, c)])
                         vals.append(coef)
-        self.C = sps.csr_matrix((vals, (rows, cols)), shape=(self.n * k.n_w, system.n))
-        # the chain rule as index arrays, made once: Φ_q entries J[inst, e, j]·c over C's entries
-        # (row inst·n_w + j, column, c), and H_q entries H[inst, j, l]·c_j·c_l over entry pairs of
-        # one instance
-        Cc = self.C.tocoo()
-        self.c_inst, self.c_j, self.c_col, self.c_val = Cc.row // k.n_w, Cc.row % k.n_w, Cc.col, Cc.data
-        self.c_row = Cc.row
+        # C's entries sorted by (row, column), duplicates summed (a scipy matrix costs ~0.3 ms to make
+        # per kind, a third of a small model's build): the chain rule as index arrays, made once: Φ_q
+        # entries J[inst, e, j]·c over C's entries (row inst·n_w + j, column, c), and H_q entries
+        # H[inst, j, l]·c_j·c_l over entry pairs of one instance
+        key = np.asarray(rows, np.int64) * system.n + np.asarray(cols, np.int64)
+        uniq, inv = np.unique(key, return_inverse=True)
+        self.c_row, self.c_col = uniq // system.n, uniq % system.n
+        self.c_val = np.bincount(inv.ravel(), np.asarray(vals, float), minlength=uniq.size)
+        self.c_inst, self.c_j = self.c_row // k.n_w, self.c_row % k.n_w
+        self._shape = (self.n * k.n_w, system.n)
         ne = k.n_eq
         self.g_rows = (first_eq + self.c_inst[:, None] * ne + np.arange(ne)[None, :]).ravel()
         self.g_cols = np.repeat(self.c_col, ne)
@@ -77,6 +81,11 @@ class _Kind:
                 if not math.isfinite(x):
                     raise ModelError(f"{inst.name}: the driver gave {p} = {x} at t = {t}")
                 par[i, col] = x
+
+    @functools.cached_property
+    def C(self) -> sps.csr_matrix:
+        """The marker matrix (w = C q + w0), for the Python paths that need it as a matrix."""
+        return sps.csr_matrix((self.c_val, (self.c_row, self.c_col)), shape=self._shape)
 
     def w(self, q: np.ndarray) -> np.ndarray:
         # C q as one bincount over C's entries (a sparse product costs ~10× more at these sizes)
