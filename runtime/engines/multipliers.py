@@ -190,8 +190,8 @@ class MultiplierEngine(SerialEngine):
     @property
     def fast_paths(self) -> frozenset:  # type: ignore[override]
         """The time loop with each step's Newton iteration in C (runtime/engines/saddle.py), where the C
-        assembly exists and no torque acts (their tangent is not symmetric; the Python path has it)."""
-        return frozenset({"dynamic"}) if self._native is not None and not self.mb.has_torques else frozenset()
+        assembly exists."""
+        return frozenset({"dynamic"}) if self._native is not None else frozenset()
 
     def run_dynamic(self, q, v, **kw) -> dict:
         from .saddle import run_dynamic

@@ -11,9 +11,10 @@
  * Storage. Entry (i, j) of A lives at A[off + perm[i]·rs + perm[j]·cs]: dense row-major (rs = N,
  * cs = 1, the Python path's numpy array), dense column-major for LAPACK's dgetrf, or LAPACK band
  * storage for dgbtrf (rs = 1, cs = ldab − 1, off = kl + ku, ldab = 2 kl + ku + 1) after a
- * reverse Cuthill–McKee permutation (saddle.py). A is symmetric here (no follower terms: the
- * torques' non-symmetric tangent runs on the Python path), so a row-major array is its own
- * column-major transpose. LAPACK is called through the addresses of scipy.linalg.cython_lapack.
+ * reverse Cuthill–McKee permutation (saddle.py). Each storage holds A itself, not its transpose:
+ * the torques on rigid bodies make it non-symmetric. LAPACK (dgetrf/dgetrs above LU_SMALL unknowns)
+ * is called through the addresses of scipy.linalg.cython_lapack; smaller dense and all band
+ * matrices are factorised by the unblocked loops below.
  *
  * saddle_step is one generalized-α step's Newton iteration of runtime/solvers/dynamic.py (the
  * shared loop) with runtime/solvers/newton.py's FromIteration rule: the same predictor, residual,
@@ -44,6 +45,15 @@ typedef struct {
 } SaddleKind;
 
 typedef struct {
+    int n, m;                      /* torques on rigid bodies; 2 or 3 */
+    const int64_t *idx;            /* n × (1 + m) × m: the coordinates of the body's r, e_1 … e_m */
+    const int64_t *red;            /* the same as free indices (−1: fixed) */
+    const double *tau;             /* n × 3: τ (planar: τ_z in tau[0]) */
+    const int32_t *body_fixed;     /* n: τ = Σ τ_j e_j (3-D) */
+    const double *amp;             /* n: the amplitude a(t) × load factor (written once per step) */
+} SaddleTorques;
+
+typedef struct {
     int N, nx, n;                  /* unknowns [x; λ], free coordinates, all coordinates */
     int n_sets, n_kinds;
     SaddleSet *sets;
@@ -67,6 +77,7 @@ typedef struct {
     double fact_h;
     double *w1, *w2, *w3, *w4, *w5, *w6, *w7;  /* (N) work */
     const double *Qg;              /* (n) gravity loads (the recorded potential −q·Q_g) */
+    SaddleTorques *tq;             /* torques (q-dependent loads) or NULL */
 } SaddleCtx;
 
 void saddle_forces(SaddleCtx *C, const double *y, int tangent, double c_f, double c_m, double s, double *out);
@@ -100,6 +111,75 @@ static void gather_q(SaddleCtx *C, const double *y)
 {
     for (int i = 0; i < C->nx; ++i)
         C->q[C->free[i]] = y[i];
+}
+
+/* The torques' generalised forces Q_{e_i} = ½ a τ_s × e_i (δW = τ·δθ with δθ = ½ Σ e_i × δe_i on an
+ * orthonormal frame; planar: ½ a τ J e_i), τ_s = τ or Σ τ_j e_j (body-fixed), subtracted from out
+ * (forces are f − Q), and with a tangent −c_f ∂Q/∂q: ∂Q_i/∂e_i = ½ a [τ_s]×, and body-fixed
+ * ∂Q_i/∂e_j = −½ a τ_j [e_i]× (not symmetric). With v (power): returns Σ Q·v instead. */
+static double torques(SaddleCtx *C, double *out, int tangent, double c_f, const double *v)
+{
+    const SaddleTorques *T = C->tq;
+    const double *q = C->q;
+    double P = 0.0;
+    for (int k = 0; k < T->n; ++k) {
+        const int m = T->m;
+        const int64_t *ix = T->idx + (int64_t)k * (1 + m) * m, *rd = T->red + (int64_t)k * (1 + m) * m;
+        const double a = 0.5 * T->amp[k], *tau = T->tau + 3 * k;
+        double ts[3] = {tau[0], tau[1], tau[2]};
+        if (m == 3 && T->body_fixed[k])
+            for (int c = 0; c < 3; ++c)
+                ts[c] = tau[0] * q[ix[3 + c]] + tau[1] * q[ix[6 + c]] + tau[2] * q[ix[9 + c]];
+        for (int i = 0; i < m; ++i) {
+            const int64_t *ei = ix + (1 + i) * m, *ri = rd + (1 + i) * m;
+            double Q[3];
+            if (m == 2) {
+                Q[0] = -a * ts[0] * q[ei[1]];
+                Q[1] = a * ts[0] * q[ei[0]];
+            } else {
+                const double e[3] = {q[ei[0]], q[ei[1]], q[ei[2]]};
+                Q[0] = a * (ts[1] * e[2] - ts[2] * e[1]);
+                Q[1] = a * (ts[2] * e[0] - ts[0] * e[2]);
+                Q[2] = a * (ts[0] * e[1] - ts[1] * e[0]);
+            }
+            for (int c = 0; c < m; ++c) {
+                if (v != NULL) {
+                    P += Q[c] * v[ei[c]];
+                    continue;
+                }
+                if (ri[c] >= 0)
+                    out[ri[c]] -= Q[c];
+            }
+            if (v != NULL || !tangent)
+                continue;
+            /* D = ∂Q_i/∂e_i: planar ½ a τ J (J = [0 −1; 1 0]), spatial ½ a [τ_s]× */
+            double D[9] = {0};
+            if (m == 2) {
+                D[1] = -a * ts[0];
+                D[2] = a * ts[0];
+            } else {
+                D[1] = -a * ts[2]; D[2] = a * ts[1];
+                D[3] = a * ts[2];  D[5] = -a * ts[0];
+                D[6] = -a * ts[1]; D[7] = a * ts[0];
+            }
+            for (int r = 0; r < m; ++r)
+                for (int c = 0; c < m; ++c)
+                    if (ri[r] >= 0 && ri[c] >= 0 && D[r * m + c] != 0.0)
+                        AT(C, ri[r], ri[c]) -= c_f * D[r * m + c];
+            if (m == 3 && T->body_fixed[k]) {
+                const double e[3] = {q[ei[0]], q[ei[1]], q[ei[2]]};
+                const double S[9] = {0, -e[2], e[1], e[2], 0, -e[0], -e[1], e[0], 0};
+                for (int j = 0; j < 3; ++j) {
+                    const int64_t *rj = rd + (1 + j) * m;
+                    for (int r = 0; r < 3; ++r)
+                        for (int c = 0; c < 3; ++c)
+                            if (ri[r] >= 0 && rj[c] >= 0)
+                                AT(C, ri[r], rj[c]) -= c_f * (-a * tau[j] * S[r * 3 + c]);
+                }
+            }
+        }
+    }
+    return P;
 }
 
 void saddle_forces(SaddleCtx *C, const double *y, int tangent, double c_f, double c_m, double s, double *out)
@@ -141,6 +221,8 @@ void saddle_forces(SaddleCtx *C, const double *y, int tangent, double c_f, doubl
             }
         }
     }
+    if (C->tq != NULL)
+        torques(C, out, tangent, c_f, NULL);
     for (int k = 0; k < C->n_kinds; ++k) {  /* constraints: Φ, Φ_qᵀλ, s c_f Φ_q, c_f Cᵀ H_w C */
         SaddleKind *cs = &C->kinds[k];
         const int nw = cs->n_w, ne = cs->n_eq;
@@ -497,6 +579,17 @@ void saddle_phi_t(SaddleCtx *C, const double *y, double inv2dt, double *out)
     }
 }
 
+/* v over all coordinates (zero on the fixed ones), in the work buffer w5 (N ≥ n is not given: w5 has
+ * room for n, see saddle.py). */
+static const double *v_all(SaddleCtx *C, const double *v)
+{
+    double *va = C->w5;
+    memset(va, 0, sizeof(double) * (size_t)C->n);
+    for (int i = 0; i < C->nx; ++i)
+        va[C->free[i]] = v[i];
+    return va;
+}
+
 /* What a saved state records: the outputs q[out_idx] into o, the multipliers into lam, every
  * coordinate into q, and scalars = [T, U, −q·Q_g, max |Φ| (from f's constraint rows, Φ at y), λᵀΦ_t
  * (driven: the parameters at t ± δ are set)]. */
@@ -523,6 +616,8 @@ void saddle_record(SaddleCtx *C, const double *y, const double *v, const double 
         for (int i = 0; i < nl; ++i)
             P += lam[i] * pt[i];
     }
+    if (C->tq != NULL)
+        P += torques(C, NULL, 0, 0.0, v_all(C, v));
     scalars[2] = V;
     scalars[3] = viol;
     scalars[4] = P;

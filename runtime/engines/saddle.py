@@ -120,12 +120,29 @@ class NativeSaddle:
         self.py, self.pout = self._p(self.y), self._p(self.out)
         self.mbar = float(np.abs(eng.Mf.diagonal()).mean()) if nx else 1.0
         self._Qg = self._arr(s.Q_gravity)
+        self._tq, self.torque_amp = self._torques(mb, s)
         self._eng = eng
         self._dense = self._fast = self.A = None
         # the fast path's state buffers: x, v, a, f, F_n, F_n+1 (unknowns [x; λ])
         self.state = [self._arr(np.zeros(N)) for _ in range(6)]
         self.pstate = [self._p(b) for b in self.state]
         self.stats = self.ffi.new("int64_t[2]")
+
+    def _torques(self, mb, s):
+        """The C table of the torques on rigid bodies (None without torques) and their amplitudes."""
+        idx, tau, fixed = mb.torque_table()
+        if not idx.shape[0]:
+            return None, None
+        T = self.ffi.new("SaddleTorques *")
+        T.n, T.m = idx.shape[0], mb.m
+        T.idx = self._p(self._arr(idx, np.int64), "int64_t")
+        T.red = self._p(self._arr(s.reduced[idx], np.int64), "int64_t")
+        T.tau = self._p(self._arr(tau))
+        T.body_fixed = self._p(self._arr(fixed, np.int32), "int32_t")
+        amp = self._arr(np.zeros(idx.shape[0]))
+        T.amp = self._p(amp)
+        self._keep.append(T)
+        return T, amp
 
     # ------------------------------------------------------------------ helpers
     def _arr(self, a, dtype=np.float64) -> np.ndarray:
@@ -169,8 +186,9 @@ class NativeSaddle:
             C.getrf, C.getrs, C.gbtrf, C.gbtrs = adr["dgetrf"], adr["dgetrs"], adr["dgbtrf"], adr["dgbtrs"]
         C.mbar, C.pivot_tol, C.fact_valid = self.mbar, PIVOT_TOL, 0
         C.Qg = self._p(self._Qg)
-        for w in ("w1", "w2", "w3", "w4", "w5", "w6", "w7"):
-            setattr(C, w, self._p(self._arr(np.zeros(max(N, 1)))))
+        C.tq = self.ffi.NULL if storage == DENSE or self._tq is None else self._tq  # the dense path adds its own
+        for w in ("w1", "w2", "w3", "w4", "w5", "w6", "w7"):  # w5 also holds v over all n coordinates
+            setattr(C, w, self._p(self._arr(np.zeros(max(N, self.q.size, 1)))))
         return C
 
     # ------------------------------------------------------------------ the Python path
@@ -294,7 +312,7 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
     out_idx = np.asarray(outputs, np.int64)
     p_idx = nat.ffi.from_buffer("int64_t[]", out_idx) if out_idx.size else nat.ffi.NULL
     driven = any(kd.driven for kd in mb.kinds)
-    dead_in_time = any(ld.torque is None for ld in mb.loads)
+    dead_in_time = any(ld.torque is None and ld.terms for ld in mb.loads)
     rows = _Rows(nat, out_idx.size, N - nx, s.n)
     lam_all, q_all, power, viol = [], [], [], 0.0
 
@@ -323,6 +341,8 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
             progress(float(rows.t[k - 1]))
         rows.used = 0
 
+    if nat.torque_amp is not None:
+        mb.torque_amplitudes(nat.torque_amp)
     save(0.0)
     t, step_no, iters, facts, reductions, failed = 0.0, 0, 0, 0, 0, 0
     hh, t_stop = h, t_end - 1e-12 * t_end
@@ -330,6 +350,8 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
     while t < t_stop:
         hs = min(hh, t_end - t)
         eng.at_time(t + hs)  # the drivers at t_{n+1}, written into the kernels' parameters
+        if nat.torque_amp is not None:
+            mb.torque_amplitudes(nat.torque_amp)
         if dead_in_time:
             F1[:] = eng.external()
         stats[0] = stats[1] = 0

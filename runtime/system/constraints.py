@@ -197,6 +197,25 @@ class Multibody:
             tau_s = sum(tau[j] * q[idx[1 + j]] for j in range(3)) if self.m == 3 and body_fixed else tau
             yield self.load_factor * self._amplitude(ld, t), idx, tau_s, tau, body_fixed
 
+    def torque_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per torque: the body's coordinates (1 + m, m), τ (3: planar τ_z first) and whether it is
+        body-fixed, for the C loop (its amplitudes from ``torque_amplitudes``)."""
+        rows = [(self.body_coordinates(ld.torque[0]), np.resize(np.asarray(ld.torque[1], float).ravel(), 3)
+                 if self.m == 3 else np.array([float(np.ravel(ld.torque[1])[0]), 0.0, 0.0]), bool(ld.torque[2]))
+                for ld in self.loads if ld.torque is not None]
+        if not rows:
+            return np.zeros((0, 1 + self.m, self.m), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32)
+        return (np.array([r[0] for r in rows], np.int64), np.array([r[1] for r in rows]),
+                np.array([r[2] for r in rows], np.int32))
+
+    def torque_amplitudes(self, out: np.ndarray) -> None:
+        """λ a(t) of each torque at the current time, into ``out`` (the order of ``torque_table``)."""
+        k = 0
+        for ld in self.loads:
+            if ld.torque is not None:
+                out[k] = self.load_factor * self._amplitude(ld, None)
+                k += 1
+
     def torque_forces(self, q: np.ndarray, t: float | None = None) -> np.ndarray:
         """The generalised forces of the torques, Q_{e_i} = ½ λ a(t) τ × e_i (λ the static load factor, 1
         in dynamics; δW = τ·δθ with

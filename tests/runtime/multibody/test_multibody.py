@@ -367,7 +367,7 @@ def test_a_constant_load_in_time_equals_the_same_dead_load():
     assert abs(st1.q[i1] - st2.q[i2]) < 1e-12 * abs(st2.q[i2])
 
 
-@pytest.mark.parametrize("case", ["slider_crank", "top", "torque"])
+@pytest.mark.parametrize("case", ["slider_crank", "top", "torque", "torque_3d"])
 def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monkeypatch):
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
 
@@ -377,6 +377,14 @@ def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monke
             r = slider_crank.simulate(4, 1e-4, 0.003)["result"]
         elif case == "torque":
             m, crank, slider = _crank_model()
+            r = integrate(m.build(), 0.05, 1e-3, newton="full")
+        elif case == "torque_3d":  # a body-fixed and a space-fixed torque in time on a box hung from a point
+            m = Model(3)
+            b = bodies.add_rigid_body(m, 2.0, [0.1, 0.2, 0.25], r=(0.0, 0.0, -0.3))
+            m.add_gravity((0, 0, -G))
+            joints.spherical(m, None, b, (0.0, 0.0, 0.0))
+            bodies.add_body_torque(m, b, (0.3, -0.2, 0.5), amplitude=lambda t: math.sin(20 * t), body_fixed=True)
+            bodies.add_body_torque(m, b, (0.0, 0.4, 0.1), amplitude=lambda t: 1.0 + t)
             r = integrate(m.build(), 0.05, 1e-3, newton="full")
         else:
             m = Model(3)
@@ -399,6 +407,8 @@ def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monke
     # two LU implementations leave them apart by about cond(A)·ε: here ~2e-8 of their largest value
     scale = np.abs(a.multibody.multipliers).max()
     assert np.abs(a.multibody.multipliers - b.multibody.multipliers).max() <= 1e-7 * scale
+    # the work of the drivers and torques (C: Φ_t and Q·v at each saved state; Python: its own sums)
+    assert np.abs(a.multibody.work - b.multibody.work).max() <= 1e-7 * max(np.abs(a.multibody.work).max(), 1e-12)
 
 
 @pytest.mark.parametrize("n", [4, 16])  # 4: a dense LU; 16: the band LU after reverse Cuthill–McKee
