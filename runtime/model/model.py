@@ -17,7 +17,7 @@ import numpy as np
 
 from ..system.assembly import COMPONENTS, System
 from ..kernels.element import Element, load_element
-from ..system.validate import show
+from ..system.validate import model_fits_in_memory, show
 from ..errors import ModelError
 
 # Conversions from engineering data to the beam kernels' parameters.
@@ -449,6 +449,12 @@ class Model:
             raise ModelError("distributed load is not finite")
         self.distributed.append((idx, p))
 
-    def build(self):
-        """Number coordinates, eliminate constraints, assemble constant blocks → ``System``."""
+    def build(self, check_memory: bool = True):
+        """Number coordinates, eliminate constraints, assemble constant blocks → ``System``.
+
+        ``check_memory``: refuse first (a ModelError saying what fits) a model whose build, or in a
+        single process the serial solve of a plate or shell model, surely needs more memory than is
+        available (runtime/system/validate.py: model_fits_in_memory)."""
+        if check_memory:
+            model_fits_in_memory(self, sum(len(v) for v in self.node_vectors) * self.m)
         return System(self)

@@ -8,6 +8,7 @@ native engine's entry points) call ``state_vector`` at their very top.
 """
 from __future__ import annotations
 
+import math
 import warnings
 from typing import Any
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from ..errors import EnergyBalanceWarning, ModelError
 
-__all__ = ["ENERGY_TOL", "SOLVE_BYTES_PER_COORDINATE", "built", "fits_in_memory", "coordinate_indices", "energy_balance", "show", "state_vector", "system_data"]
+__all__ = ["ENERGY_TOL", "SOLVE_BYTES_PER_COORDINATE", "BUILD_BYTES_PER_COORDINATE", "built", "fits_in_memory", "model_fits_in_memory", "solve_bytes", "coordinate_indices", "energy_balance", "show", "state_vector", "system_data"]
 
 #: A dynamic run warns (EnergyBalanceWarning) when its total energy, including the work of dead
 #: loads, departs from the initial value by more than this fraction of the largest energy of the
@@ -31,6 +32,18 @@ _SHOWN = 6  # offending coordinates named in a message before "…"
 #: clamped bfs_plate (peak RSS of the static solve, build included). Below both, so that a model
 #: refused by it surely does not fit; the factor grows like n log n, so larger meshes need more.
 SOLVE_BYTES_PER_COORDINATE = 8.0e3
+#: ... and as a function of n: the factor's fill of a 2-D mesh grows like n log n, so per coordinate
+#: a + c log2 n, fitted below both measurements (7.9 kB at 50 700, 8.4 kB at 199 692; 10.2 kB at the
+#: 700 × 700 bfs_plate's 5.9 M coordinates, ~60 GB, where 12.5 GB ran out).
+SOLVE_BYTES_A, SOLVE_BYTES_C = 4.0e3, 0.25e3
+#: Building a Model into a System, per coordinate (issue 27's notes: 0.23 kB of RSS per coordinate for
+#: the BFS plates; a lower bound, so a refused build surely does not fit).
+BUILD_BYTES_PER_COORDINATE = 0.2e3
+
+
+def solve_bytes(n: int) -> float:
+    """A lower bound of a serial sparse solve's peak memory (bytes) for n coordinates."""
+    return n * (SOLVE_BYTES_A + SOLVE_BYTES_C * math.log2(max(n, 2)))
 
 
 def show(value: Any) -> str:
@@ -160,17 +173,50 @@ def fits_in_memory(system) -> None:
     if not any(_sparse(s.el) for s in system.sets):
         return
     from ..linalg.cholmod import memory_available
-    have, need = memory_available(), SOLVE_BYTES_PER_COORDINATE * system.n
+    message = solve_memory_message(system.n, memory_available())
+    if message:
+        raise ModelError(message)
+
+
+def solve_memory_message(n: int, have: int) -> str:
+    """Why a serial sparse solve of n coordinates cannot fit in ``have`` bytes, and what fits ('' if it
+    may fit or ``have`` is unknown)."""
+    need = solve_bytes(n)
     if not have or need <= have:
+        return ""
+    lo, hi = 1, n  # the largest mesh whose estimate fits
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if solve_bytes(mid) <= have else (lo, mid - 1)
+    return (f"this model has {n} coordinates: a serial solve of a plate or shell model needs at least about "
+            f"{need / 2**30:.2f} GiB ({need / n / 1e3:.1f} kB per coordinate, growing like log n: "
+            f"validate.solve_bytes) and {have / 2**30:.2f} GiB are available (free memory, ulimit -v, cgroup). "
+            f"What fits: a mesh of at most about {lo} coordinates ({np.sqrt(lo / n):.2f} × the elements per side), "
+            "or the PETSc engine with its ranks on several machines, each holding its share (engine='petsc' under "
+            "mpiexec, docs/parallel.md); modified Newton keeps a factor too, so it fits no more")
+
+
+def model_fits_in_memory(model, n: int) -> None:
+    """Before ``Model.build``: a ModelError when building n coordinates surely needs more memory than
+    is available, or (a single process) when the serial solve of a plate or shell model surely would,
+    so that neither the build nor the solve runs for minutes first (a 700 × 700 bfs_plate built for
+    41 s, then ran 173 s into an out-of-memory failure)."""
+    from ..linalg.cholmod import memory_available
+    have = memory_available()
+    if not have:
         return
-    fit = int(have / SOLVE_BYTES_PER_COORDINATE)
-    raise ModelError(
-        f"this model has {system.n} coordinates: a serial solve of a plate or shell model needs at least about "
-        f"{need / 2**30:.2f} GiB ({SOLVE_BYTES_PER_COORDINATE / 1e3:g} kB per coordinate, "
-        f"validate.SOLVE_BYTES_PER_COORDINATE) and {have / 2**30:.2f} GiB are available (free memory, ulimit -v, "
-        f"cgroup). What fits: a mesh of at most about {fit} coordinates ({np.sqrt(fit / system.n):.2f} × the "
-        "elements per side), or the PETSc engine with its ranks on several machines, each holding its share "
-        "(engine='petsc' under mpiexec, docs/parallel.md); modified Newton keeps a factor too, so it fits no more")
+    need = BUILD_BYTES_PER_COORDINATE * n
+    if need > have:
+        raise ModelError(
+            f"this model has about {n} coordinates: building it needs at least about {need / 2**30:.2f} GiB "
+            f"({BUILD_BYTES_PER_COORDINATE / 1e3:g} kB per coordinate) and {have / 2**30:.2f} GiB are available; "
+            f"use a mesh of at most about {int(have / BUILD_BYTES_PER_COORDINATE)} coordinates")
+    import os
+    ranks = max(int(os.environ.get(k, "1") or 1) for k in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MPI_LOCALNRANKS"))
+    if ranks == 1 and any(_sparse(s.element) for s in model.element_sets):
+        message = solve_memory_message(n, have)
+        if message:
+            raise ModelError(message + "; Model.build(check_memory=False) builds it anyway")
 
 
 def element_data(k: int, s, what: str, a: np.ndarray, first: int = 0) -> None:

@@ -199,17 +199,39 @@ def test_memory_available_honours_the_address_space_limit():
 def test_a_plate_model_too_big_for_memory_is_refused_before_any_factor(monkeypatch):
     from ancfgen.runtime.linalg import cholmod
     from ancfgen.runtime.static import solve_static
-    from ancfgen.runtime.system.validate import SOLVE_BYTES_PER_COORDINATE
+    from ancfgen.runtime.system.validate import solve_bytes
     m, _ = builders.plate("bfs_plate", 8, edges="cccc", gravity=9.81)
     s = m.build()
-    have = 0.5 * SOLVE_BYTES_PER_COORDINATE * s.n  # half of what the solve needs
+    have = 0.5 * solve_bytes(s.n)  # half of what the solve needs
+    fit = max(k for k in range(1, s.n) if solve_bytes(k) <= have)  # the largest mesh whose estimate fits
     monkeypatch.setattr(cholmod, "memory_available", lambda: int(have))
     with pytest.raises(ModelError, match=rf"this model has {s.n} coordinates: .* needs at least about .* What fits: "
-                                         rf"a mesh of at most about {int(s.n / 2)} coordinates \(0.71 × the elements"):
+                                         rf"a mesh of at most about {fit} coordinates \(0.7\d × the elements"):
         solve_static(s)
     assert "_pattern" not in vars(s) and "pattern" not in vars(s)  # refused before the pattern was made
     beam = builders.cantilever(8, tip_force=(0.0, -1.0))[0].build()
     assert solve_static(beam).converged  # a band-stored beam model is not estimated
+
+
+def test_a_model_whose_build_or_serial_solve_cannot_fit_is_refused_before_it_is_built(monkeypatch):
+    """Model.build estimates first (before: a 700 × 700 bfs_plate built for 41 s, then ran out of memory)."""
+    from ancfgen.runtime.linalg import cholmod
+    from ancfgen.runtime.system.validate import BUILD_BYTES_PER_COORDINATE, solve_bytes
+    m, _ = builders.plate("bfs_plate", 8, edges="cccc", gravity=9.81)
+    n = sum(len(v) for v in m.node_vectors) * m.m
+    monkeypatch.setattr(cholmod, "memory_available", lambda: int(0.5 * solve_bytes(n)))
+    with pytest.raises(ModelError, match=rf"this model has {n} coordinates: a serial solve .* What fits: .* "
+                                         r"Model.build\(check_memory=False\) builds it anyway"):
+        m.build()
+    assert m.build(check_memory=False).n == n  # built anyway when asked (a PETSc run on several machines)
+    monkeypatch.setattr(cholmod, "memory_available", lambda: int(0.5 * BUILD_BYTES_PER_COORDINATE * n))
+    with pytest.raises(ModelError, match=rf"about {n} coordinates: building it needs at least about .* use a mesh "
+                                         rf"of at most about {n // 2} coordinates"):
+        m.build()
+    beam = builders.cantilever(8)[0]  # a beam model: no solve estimate (its band needs little)
+    nb = sum(len(v) for v in beam.node_vectors) * beam.m
+    monkeypatch.setattr(cholmod, "memory_available", lambda: int(2 * BUILD_BYTES_PER_COORDINATE * nb))
+    assert beam.build().n == nb
 
 
 @pytest.mark.parametrize("args, message", [((99, "r", 0), r"node 99 is not a node of the model \(nodes 0 … 2\)"),
