@@ -191,7 +191,7 @@ class MultiplierEngine(SerialEngine):
     def fast_paths(self) -> frozenset:  # type: ignore[override]
         """The time loop with each step's Newton iteration in C (runtime/engines/saddle.py), where the C
         assembly exists."""
-        return frozenset({"dynamic"}) if self._native is not None else frozenset()
+        return frozenset({"dynamic"}) if self._native is not None and self._native.fast_ok() else frozenset()
 
     def run_dynamic(self, q, v, **kw) -> dict:
         from .saddle import run_dynamic

@@ -200,6 +200,14 @@ class NativeSaddle:
             self._dense = self._context(DENSE, np.arange(self.N, dtype=np.int32), 0, self.A)
         return self._dense
 
+    @property
+    def plain(self):
+        """A context for what needs no matrix (energies, Φ_t): dense layout, no matrix buffer."""
+        if getattr(self, "_plain", None) is None:
+            self._plain = self._context(DENSE, np.arange(self.N, dtype=np.int32), 0, self._arr(np.zeros(1)))
+            self._plain.size = 0  # no matrix: a tangent call would write nothing
+        return self._plain
+
     def forces(self, x: np.ndarray, tangent: bool, c_f: float, c_m: float, scale: float) -> np.ndarray:
         """[f + Φ_qᵀλ; Φ] at y = x, and with ``tangent`` the row-major matrix in ``self.A``."""
         self.y[:] = x
@@ -208,39 +216,51 @@ class NativeSaddle:
 
     def strain_energy(self, x: np.ndarray) -> float:
         self.y[:] = x
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        return float(self.lib.saddle_strain_energy(ctx if ctx is not None else self.fast, self.py))
+        return float(self.lib.saddle_strain_energy(self.plain, self.py))
 
     def phi_t(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Φ_t at y = x with the driven parameters at t ± dt (Multibody.set_time_pm)."""
         self.y[:] = x
         out = np.zeros(self.N - self.nx)
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        self.lib.saddle_phi_t(ctx if ctx is not None else self.fast, self.py, 0.5 / dt,
+        self.lib.saddle_phi_t(self.plain, self.py, 0.5 / dt,
                               self.ffi.from_buffer("double[]", out))
         return out
 
     def kinetic_energy(self, v: np.ndarray) -> float:
         self.state[1][:] = v
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        return float(self.lib.saddle_kinetic_energy(ctx if ctx is not None else self.fast, self.pstate[1]))
+        return float(self.lib.saddle_kinetic_energy(self.plain, self.pstate[1]))
 
     def drop_factors(self) -> None:
         if self._fast is not None:
             self._fast.fact_valid = 0
 
     # ------------------------------------------------------------------ the fast path
+    def fast_ok(self) -> bool:
+        """Whether the C loop's storage suits the system: dense up to DENSE_MAX unknowns, else a
+        narrow band (a wide pattern of many unknowns runs the shared loop with SuperLU instead)."""
+        return self.N <= self.DENSE_MAX or self._layout()[0] == LAPACK_BAND
+
+    def _layout(self) -> tuple[int, np.ndarray, int]:
+        """(storage, permutation, bandwidth) of the fast path's matrix, decided once: band storage
+        after RCM when the band is narrow, else dense; small systems dense without an ordering (its
+        cost is below a band's set-up)."""
+        if getattr(self, "_lay", None) is None:
+            N = self.N
+            perm, kl = self.ordering() if N > SMALL else (np.arange(N, dtype=np.int32), N)
+            if (3 * kl + 1) * N <= BAND_FRACTION * N * N:
+                self._lay = (LAPACK_BAND, perm, kl)
+            else:
+                self._lay = (LAPACK_DENSE, np.arange(N, dtype=np.int32), 0)
+        return self._lay
+
     @property
     def fast(self):
-        """The context of ``saddle_step``: band storage after RCM when the band is narrow, else dense."""
+        """The context of ``saddle_step`` (storage from ``_layout``)."""
         if self._fast is None:
-            N = self.N
-            # small systems: the dense LU without an ordering (its cost is below a band's set-up)
-            perm, kl = self.ordering() if N > SMALL else (np.arange(N, dtype=np.int32), N)
-            band = (3 * kl + 1) * N <= BAND_FRACTION * N * N
-            self._fast = self._context(LAPACK_BAND if band else LAPACK_DENSE,
-                                       perm if band else np.arange(N, dtype=np.int32), kl if band else 0, None)
-            log.debug("multiplier engine: %s storage, N = %d, bandwidth %d", "band" if band else "dense", N, kl)
+            storage, perm, kl = self._layout()
+            self._fast = self._context(storage, perm, kl, None)
+            log.debug("multiplier engine: %s storage, N = %d, bandwidth %d",
+                      "band" if storage == LAPACK_BAND else "dense", self.N, kl)
         return self._fast
 
     def pattern(self) -> sps.coo_matrix:
