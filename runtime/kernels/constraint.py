@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ElementIntegrityError, ElementNotFoundError, KernelArgumentError
-from .element import _IDENTIFIER, ENV_PATH, _package_generated, read_manifest
+from .element import _IDENTIFIER, ENV_PATH, _package_generated, lookup_by_name, read_manifest
 
 SUBFOLDER = "constraints"
 
@@ -181,28 +181,14 @@ def _load(path: str) -> ConstraintKernel:
     return ConstraintKernel(path)
 
 
-# name → kernel per value of $ANCFGEN_ELEMENT_PATH: find() reads and checks the manifests of the
-# search path (~2 ms a call, and a model looks a kind up once per joint); a hit stands while no
-# folder of that name has appeared before its root (find()'s order) and its manifest is there
-_by_name: dict[tuple[str, str], tuple[ConstraintKernel, str, int]] = {}
+_by_name: dict = {}  # name → kernel per value of $ANCFGEN_ELEMENT_PATH (element.lookup_by_name)
 
 
 def load_constraint(name_or_path: str | os.PathLike) -> ConstraintKernel:
     """The constraint kernel of that name (built-in or on $ANCFGEN_ELEMENT_PATH) or folder."""
     if isinstance(name_or_path, str) and _IDENTIFIER.fullmatch(name_or_path):
-        key = (name_or_path, os.environ.get(ENV_PATH, ""))
-        hit = _by_name.get(key)
-        if hit is not None and not os.path.isfile(os.path.join(name_or_path, "manifest.json")) \
-                and os.path.isfile(hit[1]) and not any(
-                    os.path.isfile(os.path.join(root, name_or_path, "manifest.json"))
-                    for root in search_path()[:hit[2]]):
-            return hit[0]
-        found = find(name_or_path)
-        k = _load(str(found.resolve()))
-        roots = search_path()
-        if found.parent in roots:
-            _by_name[key] = (k, str(found / "manifest.json"), roots.index(found.parent))
-        return k
+        # a model looks a kind up once per joint, and find() reads the search path's manifests
+        return lookup_by_name(_by_name, name_or_path, find, lambda f: _load(str(f.resolve())), search_path)
     return _load(str(find(name_or_path).resolve()))
 
 

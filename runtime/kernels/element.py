@@ -468,22 +468,26 @@ def forget_lookups() -> None:
 def load_element(name_or_path: str | os.PathLike) -> Element:
     """The element called ``name_or_path`` (built-in or on $ANCFGEN_ELEMENT_PATH), or at that folder."""
     if isinstance(name_or_path, str) and _IDENTIFIER.fullmatch(name_or_path):
-        key = (name_or_path, os.environ.get(ENV_PATH, ""))
-        hit = _by_name.get(key)
-        # find()'s order: a folder of that name in the working directory first, then the search
-        # path's roots in turn; a hit stands if none before its root has gained such a folder
-        if hit is not None and not os.path.isfile(os.path.join(name_or_path, "manifest.json")) \
-                and os.path.isfile(hit[1]) and not any(
-                    os.path.isfile(os.path.join(root, name_or_path, "manifest.json"))
-                    for root in search_path()[:hit[2]]):
-            return hit[0]
-        found = find(name_or_path)
-        el = _load_resolved(found)
-        roots = search_path()
-        if found.parent in roots:
-            _by_name[key] = (el, str(found / "manifest.json"), roots.index(found.parent))
-        return el
+        return lookup_by_name(_by_name, name_or_path, find, _load_resolved, search_path)
     return _load_resolved(find(name_or_path))
+
+
+def lookup_by_name(cache: dict, name: str, find_fn, load_fn, roots_fn):
+    """``load_fn(find_fn(name))``, remembered in ``cache`` per value of $ANCFGEN_ELEMENT_PATH. A hit
+    stands as find() would look: no folder of that name in the working directory (searched first),
+    none before the hit's root among ``roots_fn()``, and the hit's manifest still there (a stat
+    each, against ~0.2–2 ms for find's resolving and reading)."""
+    key = (name, os.environ.get(ENV_PATH, ""))
+    hit = cache.get(key)
+    if hit is not None and not os.path.isfile(os.path.join(name, "manifest.json")) and os.path.isfile(hit[1]) \
+            and not any(os.path.isfile(os.path.join(root, name, "manifest.json")) for root in roots_fn()[:hit[2]]):
+        return hit[0]
+    found = find_fn(name)
+    obj = load_fn(found)
+    roots = roots_fn()
+    if found.parent in roots:
+        cache[key] = (obj, str(found / "manifest.json"), roots.index(found.parent))
+    return obj
 
 
 def _load_resolved(found: Path) -> Element:
