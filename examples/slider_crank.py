@@ -60,13 +60,13 @@ def deflection(p0: np.ndarray, pm: np.ndarray, p1: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", pm - p0, np.stack([-ch[:, 1], ch[:, 0]], 1))
 
 
-def simulate(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dict:
+def simulate(n: int, h: float, t_end: float, rho_inf: float = 0.9, newton: str = "full") -> dict:
     """Our run: times, mid-span deflection, slider position and the wall times of each phase."""
     t0 = time.perf_counter()
     m, rod, crank, slider = build(n)
     s = m.build()
     t1 = time.perf_counter()
-    res = integrate(s, t_end, h, rho_inf=rho_inf, newton="full")
+    res = integrate(s, t_end, h, rho_inf=rho_inf, newton=newton)
     t2 = time.perf_counter()
     q = res.multibody.q
 
@@ -78,16 +78,16 @@ def simulate(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dict:
             "build": t1 - t0, "solve": t2 - t1}
 
 
-def exudyn_settings(h: float, t_end: float, rho_inf: float):
+def exudyn_settings(h: float, t_end: float, rho_inf: float, modified: bool = False):
     """Exudyn's simulation settings for a side-by-side run: generalized-α ρ∞ (index 3), full Newton
-    on the increment at 1e-10 (``residualMode = 1``, as ours), a fixed step (no automatic or
-    adaptive step: Exudyn would otherwise reduce and re-grow h), the sensors at every step, one
-    thread, the sparse solver."""
+    (or with ``modified`` its modified Newton, the setting of its own examples) on the increment at
+    1e-10 (``residualMode = 1``, as ours), a fixed step (no automatic or adaptive step: Exudyn would
+    otherwise reduce and re-grow h), the sensors at every step, one thread, the sparse solver."""
     import exudyn as exu
     ss = exu.SimulationSettings()
     ti = ss.timeIntegration
     ti.numberOfSteps, ti.endTime = int(round(t_end / h)), t_end
-    ti.newton.useModifiedNewton = False
+    ti.newton.useModifiedNewton = modified
     ti.newton.residualMode = 1
     ti.newton.relativeTolerance = ti.newton.absoluteTolerance = 1e-10
     ti.generalizedAlpha.spectralRadius = rho_inf
@@ -101,7 +101,7 @@ def exudyn_settings(h: float, t_end: float, rho_inf: float):
     return ss
 
 
-def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dict:
+def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9, newton: str = "full") -> dict:
     """The same model in Exudyn (fixed step, full Newton, increment criterion 1e-10)."""
     import exudyn as exu
     from exudyn.beams import GenerateStraightLineANCFCable2D
@@ -139,7 +139,7 @@ def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dic
     sens = [mbs.AddSensor(SensorNode(nodeNumber=nodes[k], outputVariableType=exu.OutputVariableType.Position,
                                      storeInternal=True)) for k in (0, n // 2, n)]
     mbs.Assemble()
-    ss = exudyn_settings(h, t_end, rho_inf)
+    ss = exudyn_settings(h, t_end, rho_inf, modified=newton == "modified")
     t1 = time.perf_counter()
     mbs.SolveDynamic(ss)
     t2 = time.perf_counter()

@@ -51,19 +51,19 @@ def tip_deflection(t: np.ndarray, tip: np.ndarray) -> np.ndarray:
     return -np.sin(th) * tip[:, 0] + np.cos(th) * tip[:, 1]
 
 
-def simulate(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dict:
+def simulate(n: int, h: float, t_end: float, rho_inf: float = 0.9, newton: str = "full") -> dict:
     t0 = time.perf_counter()
     m, beam, hub = build(n)
     s = m.build()
     t1 = time.perf_counter()
-    res = integrate(s, t_end, h, rho_inf=rho_inf, newton="full")
+    res = integrate(s, t_end, h, rho_inf=rho_inf, newton=newton)
     t2 = time.perf_counter()
     q = res.multibody.q
     tip = np.stack([q[:, s.index(beam.nodes[-1], "r", c)] for c in range(2)], 1)
     return {"t": res.t, "deflection": tip_deflection(res.t, tip), "result": res, "build": t1 - t0, "solve": t2 - t1}
 
 
-def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dict:
+def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9, newton: str = "full") -> dict:
     import exudyn as exu
     from exudyn.beams import GenerateStraightLineANCFCable2D
 
@@ -93,7 +93,7 @@ def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9) -> dic
     sens = mbs.AddSensor(SensorNode(nodeNumber=nodes[-1], outputVariableType=exu.OutputVariableType.Position,
                                     storeInternal=True))
     mbs.Assemble()
-    ss = exudyn_settings(h, t_end, rho_inf)
+    ss = exudyn_settings(h, t_end, rho_inf, modified=newton == "modified")
     t1 = time.perf_counter()
     mbs.SolveDynamic(ss)
     t2 = time.perf_counter()
