@@ -213,7 +213,7 @@ class MultiplierEngine(SerialEngine):
     def _scale(self, c_f: float, c_m: float) -> float:
         if c_m != 0.0:
             if getattr(self, "_mbar", None) is None:
-                self._mbar = float(np.abs(self.Mf.diagonal()).mean()) if self.nx else 1.0
+                self._mbar = self._mean_mass_diagonal()
             return c_m * self._mbar / max(c_f, 1e-300)
         return self._Kdiag or 1.0
 
@@ -279,12 +279,13 @@ class MultiplierEngine(SerialEngine):
     def _saddle(self, Gf, rhs_x, rhs_l) -> np.ndarray:
         """[M Gᵀ; G 0]⁻¹ [rhs_x; rhs_l], scaled as in ``factorise``."""
         from scipy.sparse.linalg import splu
-        mbar = float(np.abs(self.Mf.diagonal()).mean()) if self.nx else 1.0
+        mbar = self._mean_mass_diagonal()
         N = self.nx + self.nl
         b = np.concatenate([rhs_x, mbar * rhs_l])
         if N <= self.DENSE_MAX:  # a small mechanism: dense LU (the sparse set-up costs ~10× more here)
             A = np.zeros((N, N))
-            A[:self.nx, :self.nx] = self.Mf.toarray()
+            Mr, Mc, Mv = self.system.M_free_triplets
+            A[Mr, Mc] = Mv
             Gd = mbar * (Gf.toarray() if sps.issparse(Gf) else np.asarray(Gf))
             A[self.nx:, :self.nx] = Gd
             A[:self.nx, self.nx:] = Gd.T
@@ -306,6 +307,21 @@ class MultiplierEngine(SerialEngine):
         y[self.nx:] *= mbar
         return y
 
+    @property
+    def Mf(self):
+        """M on the free coordinates (scipy sparse), from the system's triplets on first use."""
+        if self._Mf is None:
+            Mr, Mc, Mv = self.system.M_free_triplets
+            self._Mf = sps.csr_matrix((Mv, (Mr, Mc)), shape=(self.nx, self.nx))
+        return self._Mf
+
+    def _mean_mass_diagonal(self) -> float:
+        """m̄ = mean |diag M_f| (the multiplier scaling)."""
+        Mr, Mc, Mv = self.system.M_free_triplets
+        d = np.zeros(self.nx)
+        np.add.at(d, Mr[Mr == Mc], np.abs(Mv[Mr == Mc]))
+        return float(d.mean()) if self.nx else 1.0
+
     def solve_mass(self, b):
         """M⁻¹ b on the coordinate rows (the protocol's meaning; the constrained accelerations of a
         time integration's start come from ``start``)."""
@@ -321,8 +337,7 @@ class MultiplierEngine(SerialEngine):
         if self._native is not None:
             self._native.drop_factors()  # a run starts with a fresh iteration matrix, as the Python path
         q, v = self.full(x), self.full(vx, fixed=False)
-        phi, G = mb.jacobian(q)
-        Gf = G[:, s.free]
+        Gf = self._G_free(q)
         phi_t, phi_tt = mb.time_derivatives(q, mb.t)
         viol = Gf @ vx[:self.nx] + phi_t
         vscale = max(float(np.abs(vx[:self.nx]).max()) if self.nx else 0.0, float(np.abs(phi_t).max(initial=0.0)), 1e-300)
@@ -354,6 +369,17 @@ class MultiplierEngine(SerialEngine):
         G = self._Gsparse_at(self.full(y))
         y[self.nx:] = np.linalg.lstsq(G.T.toarray(), r, rcond=None)[0] if self.nx * self.nl <= 4e6 else 0.0
         return y
+
+    def _G_free(self, q):
+        """Φ_q on the free coordinates: dense for a small mechanism (no scipy set-up), else sparse."""
+        _, (gr, gc, gv) = self.mb.jacobian_triplets(q)
+        red = self.system.reduced[gc]
+        k = red >= 0
+        if self.nx + self.nl <= self.DENSE_MAX:
+            G = np.zeros((self.nl, self.nx))
+            np.add.at(G, (gr[k], red[k]), gv[k])
+            return G
+        return sps.csr_matrix((gv[k], (gr[k], red[k])), shape=(self.nl, self.nx))
 
     def _Gsparse_at(self, q) -> sps.csr_matrix:
         _, G = self.mb.jacobian(q)

@@ -112,13 +112,15 @@ class NativeSaddle:
             ck.phi = self._p(self._arr(np.zeros((kd.n, c.n_eq))))
             ck.J = self._p(self._arr(np.zeros((kd.n, c.n_eq, c.n_w))))
             ck.H = self._p(self._arr(np.zeros((kd.n, c.n_w, c.n_w))))
-        Mc = eng.Mf.tocoo()
-        self.M = (Mc.row.astype(np.int64), Mc.col.astype(np.int64), Mc.data.astype(float))
+        Mr, Mcol, Mv = s.M_free_triplets
+        self.M = (self._arr(Mr, np.int64), self._arr(Mcol, np.int64), self._arr(Mv))
         self.q = self._arr(s.full(np.zeros(nx)))  # the fixed coordinates keep their values
         self.y = self._arr(np.zeros(N))
         self.out = self._arr(np.zeros(N))
         self.py, self.pout = self._p(self.y), self._p(self.out)
-        self.mbar = float(np.abs(eng.Mf.diagonal()).mean()) if nx else 1.0
+        diag = np.zeros(nx)
+        np.add.at(diag, Mr[Mr == Mcol], np.abs(Mv[Mr == Mcol]))
+        self.mbar = float(diag.mean()) if nx else 1.0  # = mean |diag M_f|
         self._Qg = self._arr(s.Q_gravity)
         self._tq, self.torque_amp = self._torques(mb, s)
         self._eng = eng

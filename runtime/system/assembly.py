@@ -294,6 +294,30 @@ class System:
         return data
 
     @functools.cached_property
+    def M_free_triplets(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M on the free coordinates as (rows, cols, values), duplicates summed and sorted by (row, col),
+        made with numpy only (the scipy matrices cost ~1 ms of a small mechanism's set-up)."""
+        rows, cols, vals = [], [], []
+        for sd, Me in zip(self.sets, self._Me):
+            r = self.reduced[sd.dof_map]
+            nd = r.shape[1]
+            rows.append(np.repeat(r, nd, axis=1).ravel())
+            cols.append(np.tile(r, (1, nd)).ravel())
+            vals.append(Me.reshape(-1))
+        if self.multibody is not None and self.multibody.bodies:
+            r, c, v = self.multibody.mass_triplets()
+            rows.append(self.reduced[r])
+            cols.append(self.reduced[c])
+            vals.append(v)
+        if not rows:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+        r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        k = (r >= 0) & (c >= 0) & (v != 0)
+        nf = self.free.size
+        uniq, inv = np.unique(r[k] * nf + c[k], return_inverse=True)
+        return uniq // nf, uniq % nf, np.bincount(inv.ravel(), v[k], minlength=uniq.size)
+
+    @functools.cached_property
     def M(self) -> sps.csr_matrix:
         """The constant mass matrix over all coordinates (scipy sparse; built on first use)."""
         M = self._global_matrix(self._Me)

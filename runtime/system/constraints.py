@@ -87,6 +87,10 @@ class _Kind:
         """The marker matrix (w = C q + w0), for the Python paths that need it as a matrix."""
         return sps.csr_matrix((self.c_val, (self.c_row, self.c_col)), shape=self._shape)
 
+    def Cv(self, v: np.ndarray) -> np.ndarray:
+        """C v per instance (n, n_w): the markers' rates."""
+        return np.bincount(self.c_row, self.c_val * v[self.c_col], minlength=self.w0.size).reshape(self.w0.shape)
+
     def w(self, q: np.ndarray) -> np.ndarray:
         # C q as one bincount over C's entries (a sparse product costs ~10× more at these sizes)
         return np.bincount(self.c_row, self.c_val * q[self.c_col], minlength=self.w0.size).reshape(self.w0.shape) + self.w0
@@ -329,7 +333,7 @@ class Multibody:
             for s in (-1, 1):
                 kd.set_time(t + s * dt)
                 _, J = kd.k.jacobian(kd.w(q), kd.par)
-                vals.append(np.einsum("nij,nj->ni", J, (kd.C @ v).reshape(kd.n, kd.k.n_w)).ravel())
+                vals.append(np.einsum("nij,nj->ni", J, kd.Cv(v)).ravel())
             kd.set_time(self.t)
             out[kd.first:kd.first + kd.n_eq] = (vals[1] - vals[0]) / (2 * dt)
         return out
@@ -340,7 +344,7 @@ class Multibody:
         for kd in self.kinds:
             if kd.k.linear:
                 continue
-            w, cv = kd.w(q), (kd.C @ v).reshape(kd.n, kd.k.n_w)
+            w, cv = kd.w(q), kd.Cv(v)
             for e in range(kd.k.n_eq):
                 lam = np.zeros((kd.n, kd.k.n_eq))
                 lam[:, e] = 1.0

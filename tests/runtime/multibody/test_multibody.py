@@ -478,3 +478,15 @@ def test_static_equilibrium_under_a_load_in_time_and_a_torque_matches_the_moment
     x, y = res.q[s.index(b.node, "r", 0)], res.q[s.index(b.node, "r", 1)]
     alpha = brentq(lambda a: tau + F * d * math.cos(a) - mass * G * d * math.sin(a), 0.0, math.pi / 2)
     assert abs(math.atan2(x, -y) - alpha) < 1e-9
+
+
+def test_the_free_mass_triplets_equal_the_reduced_mass_matrix():
+    """M on the free coordinates made with numpy (the C loop's and the start's) against scipy's reduction."""
+    from ancfgen.examples import slider_crank
+    s = slider_crank.build(4)[0].build()
+    r, c, v = s.M_free_triplets
+    nf = s.free.size
+    A = np.zeros((nf, nf))
+    A[r, c] = v
+    assert np.array_equal(A, s.reduce(s.M).toarray())
+    assert len(set(zip(r.tolist(), c.tolist()))) == r.size  # no duplicates
