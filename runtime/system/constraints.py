@@ -68,15 +68,17 @@ class _Kind:
         self.driven = [(i, inst) for i, inst in enumerate(instances) if inst.drive is not None]
         self.drive_cols = [k.params.index(p) for p in k.drive]
         self.par_p, self.par_m = self.par.copy(), self.par.copy()  # the driven ones at t ± δ (set_time_pm)
+        self._cols = list(zip(self.drive_cols, k.drive))
         self.first = first_eq
         self.n_eq = self.n * k.n_eq
 
     def set_time(self, t: float, par: np.ndarray | None = None) -> None:
         """The driven parameters at t, into ``par`` (default: the parameters the kernels use)."""
         par = self.par if par is None else par
+        cols = self._cols
         for i, inst in self.driven:
             v = inst.drive(t)
-            for col, p in zip(self.drive_cols, self.k.drive):
+            for col, p in cols:
                 x = float(v[p])
                 if not math.isfinite(x):
                     raise ModelError(f"{inst.name}: the driver gave {p} = {x} at t = {t}")
@@ -113,6 +115,7 @@ class Multibody:
             self.kinds.append(kd)
             n_eq += kd.n_eq
         self.n_eq = n_eq
+        self._driven = [kd for kd in self.kinds if kd.driven]  # the kinds whose parameters move with t
         self.labels = [f"{inst.name}: {eq}" for kd in self.kinds for inst in kd.instances for eq in kd.k.equations]
         self.bodies = list(model.rigid_bodies)
         self.loads = list(model.time_loads)
@@ -158,15 +161,14 @@ class Multibody:
     def set_time(self, t: float) -> None:
         """Evaluate the drivers at t (once per step)."""
         self.t = float(t)
-        for kd in self.kinds:
+        for kd in self._driven:
             kd.set_time(self.t)
 
     def set_time_pm(self, dt: float) -> None:
         """The driven parameters at t ± dt into each driven kind's ``par_p`` / ``par_m`` (for Φ_t in C)."""
-        for kd in self.kinds:
-            if kd.driven:
-                kd.set_time(self.t + dt, kd.par_p)
-                kd.set_time(self.t - dt, kd.par_m)
+        for kd in self._driven:
+            kd.set_time(self.t + dt, kd.par_p)
+            kd.set_time(self.t - dt, kd.par_m)
 
     def _amplitude(self, ld, t: float | None) -> float:
         t = self.t if t is None else t
