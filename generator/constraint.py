@@ -28,7 +28,9 @@ from .emit import RenderedElement, _environment, _version
 from .prototype import PrototypeError
 
 FORMAT = 1
-MARKER_KINDS = ("point", "direction")
+# "coordinate": a scalar unknown of the system in the first component (the others unused), e.g.
+# the arc coordinate s of a sliding joint, carried by its own node (runtime/multibody/joints.py)
+MARKER_KINDS = ("point", "direction", "coordinate")
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,7 @@ class ConstraintSpec:
             raise PrototypeError(f"constraint {self.name}: needs at least one marker")
         for mk in self.markers:
             if not isinstance(mk, Marker) or mk.kind not in MARKER_KINDS:
-                raise PrototypeError(f"constraint {self.name}: marker {mk!r} must be Marker(name, 'point' | 'direction')")
+                raise PrototypeError(f"constraint {self.name}: marker {mk!r} must be Marker(name, 'point' | 'direction' | 'coordinate')")
         for n in names:
             if not isinstance(n, str) or not n.isidentifier() or not n.isascii():
                 raise PrototypeError(f"constraint {self.name}: name {n!r} must be an identifier")

@@ -11,7 +11,7 @@ import sympy as sp
 
 from ancfgen.generator.constraint import ConstraintSpec, Marker
 
-P, D = "point", "direction"
+P, D, S = "point", "direction", "coordinate"
 
 
 def _cross2(a, b):
@@ -124,8 +124,36 @@ def _slider_3d(name: str, lock: bool) -> ConstraintSpec:
         equation_names=["n1·(b − a)", "n2·(b − a)", "z·b1", "z·b2"] + (["n1·b2"] if lock else []))
 
 
+def _slide(m: int) -> ConstraintSpec:
+    """A point b on the Hermite centreline of an ANCF cable or beam element at its arc coordinate s,
+    an unknown of the system: Φ = b − r(s), r(s) = N1 r0 + N2 L r0' + N3 r1 + N4 L r1' with
+    ξ = (s − d)/L. Φ is linear in the nodal vectors and cubic in s, so Φ_w has the column
+    ∂Φ/∂s = −r'(s) and H_w(λ) the entries s–r_k, s–r_k' (−λ·N_k'(s)) and s–s (−λ·r''(s)): with s
+    massless, the s row of the equations of motion is λ·r'(s) = 0, no force along the cable."""
+
+    def phi(w, p):
+        xi = (w["s"][0] - p["d"]) / p["L"]
+        n1, n2 = 1 - 3 * xi ** 2 + 2 * xi ** 3, p["L"] * (xi - 2 * xi ** 2 + xi ** 3)
+        n3, n4 = 3 * xi ** 2 - 2 * xi ** 3, p["L"] * (xi ** 3 - xi ** 2)
+        r = n1 * w["r0"] + n2 * w["t0"] + n3 * w["r1"] + n4 * w["t1"]
+        return list(w["b"] - r)
+
+    return ConstraintSpec(
+        f"slide_{m}d", m, [Marker("b", P, "the sliding point (a body point or a point in space)"),
+                           Marker("r0", P, "the element's first node r"), Marker("t0", D, "its slope r_x"),
+                           Marker("r1", P, "the second node r"), Marker("t1", D, "its slope r_x"),
+                           Marker("s", S, "the arc coordinate, an unknown of the system")],
+        phi, params=("L", "d"),
+        description="sliding joint: a point b on the Hermite centreline of an ANCF cable or beam element at its "
+                    "arc coordinate s (an unknown coordinate, massless; ξ = (s − d)/L on the element of reference "
+                    "length L starting at arc coordinate d); frictionless: the reaction is normal to the centreline",
+        reference="Exudyn's ObjectJointSliding2D, classicalFormulation (docs/RST/items/ObjectJointSliding2D.rst): "
+                  "the same two position equations and the s row λ·r'(s) = 0",
+        equation_names=[f"b_{c} − r_{c}(s)" for c in "xyz"[:m]])
+
+
 CONSTRAINTS = [
     _coincide(2), _coincide(3), _frame(2), _frame(3), _distance(2), _distance(3),
     _position_driver(2), _position_driver(3), ANGLE_DRIVER_2D, PRISMATIC_2D, PARALLEL_2D, REVOLUTE_3D, UNIVERSAL_3D,
-    _slider_3d("cylindrical_3d", False), _slider_3d("prismatic_3d", True),
+    _slider_3d("cylindrical_3d", False), _slider_3d("prismatic_3d", True), _slide(2), _slide(3),
 ]

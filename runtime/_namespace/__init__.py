@@ -55,6 +55,7 @@ _NAMES = {
     "add_time_load": "ancfgen.runtime.multibody.bodies:add_time_load",
     "add_constraint": "ancfgen.runtime.multibody.bodies:add_constraint",
     "revolute": "ancfgen.runtime.multibody.joints:revolute",
+    "slide_along": "ancfgen.runtime.multibody.joints:slide_along",
     "spherical": "ancfgen.runtime.multibody.joints:spherical",
     "prismatic": "ancfgen.runtime.multibody.joints:prismatic",
     "distance": "ancfgen.runtime.multibody.joints:distance",
@@ -111,7 +112,7 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.model.model import Model
     from ancfgen.runtime.multibody.bodies import add_body_torque, add_constraint, add_rigid_body, add_time_load
     from ancfgen.runtime.multibody.joints import (distance, drive_angle, drive_position, prismatic, revolute,
-                                                  spherical, weld)
+                                                  slide_along, spherical, weld)
     from ancfgen.runtime.output import plot, vtk
     from ancfgen.runtime.output.fields import beam_fields, section_forces, stress_fields
     from ancfgen.runtime.output.sampling import beam_polyline, sample_positions, states

@@ -74,6 +74,19 @@ class ConstraintInstance:
     params: dict[str, float]
     drive: Callable[[float], dict[str, float]] | None
     name: str
+    slide: "Slide | None" = None  # a sliding joint's arc coordinate (joints.slide_along)
+
+
+@dataclass(eq=False)
+class Slide:
+    """The arc coordinate s of a sliding joint: the first component of ``node``'s r (the others
+    fixed at 0), massless, valid on [d, d + L] (one element; runtime/multibody/joints.py)."""
+
+    node: int
+    element_set: int
+    element: int
+    d: float
+    L: float
 
 
 @dataclass(eq=False)

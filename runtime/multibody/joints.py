@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..system.validate import show
-from .bodies import FRAME, ConstraintInstance, Marker, RigidBody, add_constraint
+from .bodies import FRAME, ConstraintInstance, Marker, RigidBody, Slide, add_constraint
 
 if TYPE_CHECKING:
     from ..model.model import Model
@@ -238,3 +238,106 @@ def drive_position(model: "Model", body, where, direction, s: Callable[[float], 
     names = [f"n{c}" for c in "xyz"[:model.m]]
     return add_constraint(model, f"position_driver_{model.m}d", [mk], dict(zip(names, map(float, d))),
                drive=lambda t: {"s": s0 + float(s(t))}, name=name or "drive position")
+
+
+# ---------------------------------------------------------------------- the sliding joint
+def _hermite(xi: np.ndarray, L: float) -> np.ndarray:
+    """(n, 4) cubic Hermite shape functions of r0, r0', r1, r1' (the centreline of cables and beams)."""
+    x = np.asarray(xi, float)
+    return np.stack([1 - 3 * x ** 2 + 2 * x ** 3, L * (x - 2 * x ** 2 + x ** 3), 3 * x ** 2 - 2 * x ** 3,
+                     L * (x ** 3 - x ** 2)], axis=-1)
+
+
+def _hermite_derivative(xi: np.ndarray, L: float, k: int) -> np.ndarray:
+    """The k-th ξ-derivative (k ≤ 2) of ``_hermite``."""
+    x = np.asarray(xi, float)
+    if k == 0:
+        return _hermite(x, L)
+    if k == 1:
+        return np.stack([-6 * x + 6 * x ** 2, L * (1 - 4 * x + 3 * x ** 2), 6 * x - 6 * x ** 2, L * (3 * x ** 2 - 2 * x)], -1)
+    return np.stack([-6 + 12 * x, L * (-4 + 6 * x), 6 - 12 * x, L * (6 * x - 2)], -1)
+
+
+def _centreline(model: "Model", es, e: int) -> tuple[list[int], float]:
+    """The element's two nodes and reference length L, after checking that its shape functions on
+    the centreline (the other reference coordinates 0) are the Hermite cubics on r and r_x that the
+    generated ``slide_{m}d`` constraint assumes."""
+    el = es.element
+    conn = [int(n) for n in es.connectivity[e]]
+    if len(conn) != 2 or any(not {"r", "r_x"} <= set(v) for v in el.node_dofs):
+        raise ModelError(f"{el.name}: a sliding joint runs along a two-node cable or beam element with r and r_x at "
+                         f"its nodes (it has {el.node_dofs})")
+    par = es.par[e]
+    r0, r1 = (model.node_vectors[n]["r"] for n in conn)
+    L = float(par[el.params.index("L")]) if "L" in el.params else float(np.linalg.norm(r1 - r0))
+    xi = np.array([0.0, 0.23, 0.5, 0.81, 1.0])
+    pts = np.zeros((xi.size, el.dim))
+    pts[:, 0] = xi
+    S = el.shape(pts, par)
+    want = np.zeros_like(S)
+    H = _hermite(xi, L)
+    k = 0
+    for ln, vecs in enumerate(el.node_dofs):
+        for v in vecs:
+            if v in ("r", "r_x"):
+                want[:, k] = H[:, 2 * ln + (v == "r_x")]
+            k += 1
+    if not np.allclose(S, want, rtol=0, atol=1e-12):
+        raise ModelError(f"{el.name}: its centreline is not the cubic Hermite curve on r and r_x with ξ ∈ [0, 1] "
+                         "(the generated slide constraint's shape): a sliding joint cannot run along it")
+    return conn, L
+
+
+def slide_along(model: "Model", element_set, element: int, body, where, s0: float | None = None,
+                name: str = "") -> ConstraintInstance:
+    """A sliding joint: the point of ``body`` (a RigidBody, an ANCF node, or None for a point fixed
+    in space) at ``where`` (in space, at the reference) slides without friction along the
+    centreline of element ``element`` of ``element_set`` (an ElementSet or the mesh of
+    ``add_beam_line``), a cable or beam element. Its arc
+    coordinate s, measured from the element's first node in reference length (s ∈ [0, L]), is a new
+    unknown of the system: massless, carried by a node of its own (``inst.slide.node``), its
+    history in ``res.multibody.slide_coordinate(inst)``. ``where`` must lie on the element's
+    reference centreline; ``s0`` defaults to the arc coordinate there. The point may not cross to
+    the next element: a run stops with a ModelError when s leaves [0, L] (docs/multibody.md)."""
+    # a beam mesh (add_beam_line) or its element set
+    idx = model._set_index(getattr(element_set, "elements", element_set), "slide_along")
+    es = model.element_sets[idx]
+    e = int(element)
+    if not 0 <= e < es.n:
+        raise ModelError(f"element {element} does not exist (the set has {es.n})")
+    conn, L = _centreline(model, es, e)
+    x = _vec(model, "point", where)
+    nv = model.node_vectors
+    ctrl = np.stack([nv[conn[0]]["r"], nv[conn[0]]["r_x"], nv[conn[1]]["r"], nv[conn[1]]["r_x"]])
+    if s0 is None:  # the nearest point of the reference centreline: a fine sample, then Newton on (r − x)·r' = 0
+        grid = np.linspace(0.0, 1.0, 201)
+        xi = float(grid[np.argmin(np.linalg.norm(_hermite(grid, L) @ ctrl - x, axis=1))])
+        for _ in range(50):
+            r, d1, d2 = (_hermite_derivative(np.array([xi]), L, k)[0] @ ctrl for k in (0, 1, 2))
+            g, dg = float((r - x) @ d1), float(d1 @ d1 + (r - x) @ d2)
+            step = g / dg if dg > 0 else 0.0
+            xi = min(max(xi - step, 0.0), 1.0)
+            if abs(step) < 1e-15:
+                break
+        s_ref = xi * L
+    else:
+        if isinstance(s0, bool) or not isinstance(s0, (int, float, np.floating)) or not math.isfinite(s0):
+            raise ModelError(f"the arc coordinate s0 {show(s0)} must be a finite number (metres along the element)")
+        s_ref = float(s0)
+    if not 0.0 <= s_ref <= L:
+        raise ModelError(f"the arc coordinate s0 = {s_ref:.6g} is outside the element (s ∈ [0, {L:.6g}])")
+    on = (_hermite(np.array([s_ref / L]), L) @ ctrl)[0]
+    if np.linalg.norm(on - x) > 1e-9 * (1.0 + L):
+        raise ModelError(f"the sliding point {show(x.tolist())} is not on element {e}'s centreline at the reference "
+                         f"(the nearest point is {show(on.tolist())}, s = {s_ref:.6g}); place the body point on it")
+    node = model.add_node(r=[s_ref] + [0.0] * (model.m - 1))
+    if model.m > 1:
+        model.fix(node, "r", range(1, model.m), [0.0] * (model.m - 1))
+    mk = [point(model, body, x)]
+    for n in conn:
+        mk += [Marker([(n, "r", 1.0)], np.zeros(model.m), "point", f"node {n}"),
+               Marker([(n, "r_x", 1.0)], np.zeros(model.m), "direction", f"node {n} r_x")]
+    mk.append(Marker([(node, "r", 1.0)], np.zeros(model.m), "coordinate", "arc coordinate s"))
+    inst = add_constraint(model, f"slide_{model.m}d", mk, {"L": L, "d": 0.0}, name=name or "slide")
+    inst.slide = Slide(node, idx, e, 0.0, L)
+    return inst

@@ -167,6 +167,13 @@ class MultibodyOutput:
         F = self.body_frame(body)
         return np.unwrap(np.arctan2(F[:, 1, 0], F[:, 0, 0]))
 
+    def slide_coordinate(self, joint) -> np.ndarray:
+        """(n_saved,) arc coordinate s of a sliding joint (``slide_along``'s ConstraintInstance)."""
+        if getattr(joint, "slide", None) is None:
+            from ..errors import ModelError
+            raise ModelError(f"{getattr(joint, 'name', joint)!r} is not a sliding joint (ancfgen.slide_along)")
+        return self.q[:, self._system.slot_of[(joint.slide.node, "r", 0)]]
+
     def joint_names(self) -> list[str]:
         """The joints, in the order of their multipliers."""
         return list(dict.fromkeys(lab.split(": ", 1)[0] for lab in self.labels))

@@ -99,6 +99,9 @@ class Multibody:
         self.n_eq = n_eq
         self.labels = [f"{inst.name}: {eq}" for kd in self.kinds for inst in kd.instances for eq in kd.k.equations]
         self.bodies = list(model.rigid_bodies)
+        # sliding joints: (instance, the coordinate of s, its range on the element)
+        self.slides = [(inst, system.slot_of[(inst.slide.node, "r", 0)], inst.slide.d, inst.slide.d + inst.slide.L)
+                       for kd in self.kinds for inst in kd.instances if inst.slide is not None]
         self.loads = list(model.time_loads)
         self.t = 0.0
         self.load_factor = 1.0  # a static load step's factor on the torques (the other loads are in F_ext)
@@ -134,9 +137,10 @@ class Multibody:
         return Q
 
     def used(self) -> np.ndarray:
-        """The coordinates the rigid bodies carry (with mass, so free ones need no element)."""
-        return np.concatenate([self.body_coordinates(b).ravel() for b in self.bodies]) if self.bodies else \
-            np.zeros(0, dtype=np.int64)
+        """The coordinates the rigid bodies carry (with mass, so free ones need no element) and the
+        sliding joints' arc coordinates (massless: their rows are λ·r'(s) = 0)."""
+        return np.concatenate([self.body_coordinates(b).ravel() for b in self.bodies]
+                              + [np.array([g for _, g, _, _ in self.slides], dtype=np.int64)])
 
     # ------------------------------------------------------------------ time
     def set_time(self, t: float) -> None:
@@ -220,7 +224,20 @@ class Multibody:
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     # ------------------------------------------------------------------ constraints
+    def check_slides(self, q: np.ndarray) -> None:
+        """A sliding point must stay on its element: the centreline's cubic extrapolates smoothly
+        beyond it, so a converged state there would be quietly wrong."""
+        for inst, g, lo, hi in self.slides:
+            s, tol = float(q[g]), 1e-9 * (hi - lo)
+            if not lo - tol <= s <= hi + tol:
+                raise ModelError(
+                    f"{inst.name}: the sliding point left its element at t = {self.t:.6g} (arc coordinate s = {s:.6g}, "
+                    f"the element spans [{lo:.6g}, {hi:.6g}]); sliding across elements is not supported: use a longer "
+                    "element for the slide (or stop the run before this time)")
+
     def phi(self, q: np.ndarray) -> np.ndarray:
+        if self.slides:  # once per saved step (the violation) and at the start
+            self.check_slides(q)
         out = np.empty(self.n_eq)
         for kd in self.kinds:
             out[kd.first:kd.first + kd.n_eq] = kd.k.phi(kd.w(q), kd.par).ravel()
