@@ -271,21 +271,21 @@ def _centreline(model: "Model", es, e: int) -> tuple[list[int], float]:
     r0, r1 = (model.node_vectors[n]["r"] for n in conn)
     L = float(par[el.params.index("L")]) if "L" in el.params else float(np.linalg.norm(r1 - r0))
     xi = np.array([0.0, 0.23, 0.5, 0.81, 1.0])
-    pts = np.zeros((xi.size, el.dim))
-    pts[:, 0] = xi
-    S = el.shape(pts, par)
-    want = np.zeros_like(S)
     H = _hermite(xi, L)
+    want = np.zeros((xi.size, el.n_shape))
     k = 0
     for ln, vecs in enumerate(el.node_dofs):
         for v in vecs:
             if v in ("r", "r_x"):
                 want[:, k] = H[:, 2 * ln + (v == "r_x")]
             k += 1
-    if not np.allclose(S, want, rtol=0, atol=1e-12):
-        raise ModelError(f"{el.name}: its centreline is not the cubic Hermite curve on r and r_x with ξ ∈ [0, 1] "
-                         "(the generated slide constraint's shape): a sliding joint cannot run along it")
-    return conn, L
+    for mid in (0.0, 0.5):  # the centreline: the section's other reference coordinates 0 (cables) or ½ (body beams)
+        pts = np.full((xi.size, el.dim), mid)
+        pts[:, 0] = xi
+        if np.allclose(el.shape(pts, par), want, rtol=0, atol=1e-12):
+            return conn, L
+    raise ModelError(f"{el.name}: its centreline is not the cubic Hermite curve on r and r_x with ξ ∈ [0, 1] "
+                     "(the generated slide constraint's shape): a sliding joint cannot run along it")
 
 
 def slide_along(model: "Model", element_set, element: int, body, where, s0: float | None = None,
