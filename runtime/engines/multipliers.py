@@ -54,7 +54,9 @@ class MultiplierEngine(SerialEngine):
         self._D = None
         self._Kdiag = None
         self._Adense = None
-        self._native = _NativeSaddle.make(self) if self.nx + self.nl <= self.DENSE_MAX and self.use_native else None
+        # a sliding joint along several elements rewrites its markers as it moves: numpy only (its C is in Python)
+        self._native = _NativeSaddle.make(self) if self.nx + self.nl <= self.DENSE_MAX and self.use_native \
+            and not self.mb.switching else None
 
     # ------------------------------------------------------------------ vectors
     def vector(self, q: np.ndarray):

@@ -80,13 +80,21 @@ class ConstraintInstance:
 @dataclass(eq=False)
 class Slide:
     """The arc coordinate s of a sliding joint: the first component of ``node``'s r (the others
-    fixed at 0), massless, valid on [d, d + L] (one element; runtime/multibody/joints.py)."""
+    fixed at 0), massless, along a chain of elements; element k spans s ∈ [d_k, d_k + L_k] between
+    its nodes ``nodes[k]``, and the joint starts on element ``start`` (runtime/multibody/joints.py)."""
 
     node: int
     element_set: int
-    element: int
-    d: float
-    L: float
+    elements: list[int]
+    nodes: list[tuple[int, int]]
+    L: list[float]
+    d: list[float]
+    start: int
+
+    @property
+    def element(self) -> int:
+        """The element the joint starts on."""
+        return self.elements[self.start]
 
 
 @dataclass(eq=False)

@@ -288,56 +288,87 @@ def _centreline(model: "Model", es, e: int) -> tuple[list[int], float]:
                      "(the generated slide constraint's shape): a sliding joint cannot run along it")
 
 
-def slide_along(model: "Model", element_set, element: int, body, where, s0: float | None = None,
+def _nearest(ctrl: np.ndarray, L: float, x: np.ndarray) -> float:
+    """ξ ∈ [0, 1] of the reference centreline's point nearest to x: a fine sample, then Newton on
+    (r − x)·r' = 0."""
+    grid = np.linspace(0.0, 1.0, 201)
+    xi = float(grid[np.argmin(np.linalg.norm(_hermite(grid, L) @ ctrl - x, axis=1))])
+    for _ in range(50):
+        r, d1, d2 = (_hermite_derivative(np.array([xi]), L, k)[0] @ ctrl for k in (0, 1, 2))
+        g, dg = float((r - x) @ d1), float(d1 @ d1 + (r - x) @ d2)
+        step = g / dg if dg > 0 else 0.0
+        xi = min(max(xi - step, 0.0), 1.0)
+        if abs(step) < 1e-15:
+            break
+    return xi
+
+
+def slide_along(model: "Model", element_set, elements, body, where, s0: float | None = None,
                 name: str = "") -> ConstraintInstance:
     """A sliding joint: the point of ``body`` (a RigidBody, an ANCF node, or None for a point fixed
     in space) at ``where`` (in space, at the reference) slides without friction along the
-    centreline of element ``element`` of ``element_set`` (an ElementSet or the mesh of
-    ``add_beam_line``), a cable or beam element. Its arc
-    coordinate s, measured from the element's first node in reference length (s ∈ [0, L]), is a new
-    unknown of the system: massless, carried by a node of its own (``inst.slide.node``), its
-    history in ``res.multibody.slide_coordinate(inst)``. ``where`` must lie on the element's
-    reference centreline; ``s0`` defaults to the arc coordinate there. The point may not cross to
-    the next element: a run stops with a ModelError when s leaves [0, L] (docs/multibody.md)."""
+    centreline of a chain of cable or beam ``elements`` of ``element_set`` (an ElementSet or the
+    mesh of ``add_beam_line``; one element index, a list of consecutive ones, or None: all of the
+    set's, in order). Its arc coordinate s, the reference length along the chain from its first
+    node, is a new unknown of the system: massless, carried by a node of its own
+    (``inst.slide.node``), its history in ``res.multibody.slide_coordinate(inst)``. ``where`` must
+    lie on the chain's reference centreline; ``s0`` defaults to the arc coordinate there. The
+    joint follows s from element to element within the chain (the active element is chosen at
+    every Newton iterate; the Python engine's numpy assembly then runs); a run stops with a
+    ModelError when s leaves the chain (docs/multibody.md)."""
     # a beam mesh (add_beam_line) or its element set
     idx = model._set_index(getattr(element_set, "elements", element_set), "slide_along")
     es = model.element_sets[idx]
-    e = int(element)
-    if not 0 <= e < es.n:
-        raise ModelError(f"element {element} does not exist (the set has {es.n})")
-    conn, L = _centreline(model, es, e)
+    if elements is None:
+        chain = list(range(es.n))
+    else:
+        try:
+            chain = [int(elements)] if np.ndim(elements) == 0 else [int(e) for e in elements]
+        except (TypeError, ValueError):
+            raise ModelError(f"elements {show(elements)} must be an element index or a list of them") from None
+    if not chain:
+        raise ModelError("slide_along needs at least one element")
+    for e in chain:
+        if not 0 <= e < es.n:
+            raise ModelError(f"element {e} does not exist (the set has {es.n})")
     x = _vec(model, "point", where)
     nv = model.node_vectors
-    ctrl = np.stack([nv[conn[0]]["r"], nv[conn[0]]["r_x"], nv[conn[1]]["r"], nv[conn[1]]["r_x"]])
-    if s0 is None:  # the nearest point of the reference centreline: a fine sample, then Newton on (r − x)·r' = 0
-        grid = np.linspace(0.0, 1.0, 201)
-        xi = float(grid[np.argmin(np.linalg.norm(_hermite(grid, L) @ ctrl - x, axis=1))])
-        for _ in range(50):
-            r, d1, d2 = (_hermite_derivative(np.array([xi]), L, k)[0] @ ctrl for k in (0, 1, 2))
-            g, dg = float((r - x) @ d1), float(d1 @ d1 + (r - x) @ d2)
-            step = g / dg if dg > 0 else 0.0
-            xi = min(max(xi - step, 0.0), 1.0)
-            if abs(step) < 1e-15:
-                break
-        s_ref = xi * L
+    conns, lengths, ctrls = [], [], []
+    for e in chain:
+        conn, L = _centreline(model, es, e)
+        if conns and conns[-1][1] != conn[0]:
+            raise ModelError(f"elements {chain} are not a chain: element {e} does not start at the node where the one "
+                             f"before it ends (node {conns[-1][1]}); list them in order along the cable")
+        conns.append(conn)
+        lengths.append(L)
+        ctrls.append(np.stack([nv[conn[0]]["r"], nv[conn[0]]["r_x"], nv[conn[1]]["r"], nv[conn[1]]["r_x"]]))
+    offsets = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = float(offsets[-1])
+    if s0 is None:
+        best = min(((np.linalg.norm((_hermite(np.array([xi]), L) @ c)[0] - x), offsets[k] + xi * L)
+                    for k, (c, L) in enumerate(zip(ctrls, lengths)) for xi in [_nearest(c, L, x)]), key=lambda t: t[0])
+        s_ref = float(best[1])
     else:
         if isinstance(s0, bool) or not isinstance(s0, (int, float, np.floating)) or not math.isfinite(s0):
-            raise ModelError(f"the arc coordinate s0 {show(s0)} must be a finite number (metres along the element)")
+            raise ModelError(f"the arc coordinate s0 {show(s0)} must be a finite number (metres along the chain)")
         s_ref = float(s0)
-    if not 0.0 <= s_ref <= L:
-        raise ModelError(f"the arc coordinate s0 = {s_ref:.6g} is outside the element (s ∈ [0, {L:.6g}])")
-    on = (_hermite(np.array([s_ref / L]), L) @ ctrl)[0]
-    if np.linalg.norm(on - x) > 1e-9 * (1.0 + L):
-        raise ModelError(f"the sliding point {show(x.tolist())} is not on element {e}'s centreline at the reference "
-                         f"(the nearest point is {show(on.tolist())}, s = {s_ref:.6g}); place the body point on it")
+    if not 0.0 <= s_ref <= total:
+        raise ModelError(f"the arc coordinate s0 = {s_ref:.6g} is outside the elements (s ∈ [0, {total:.6g}])")
+    k = min(int(np.searchsorted(offsets, s_ref, side="right")) - 1, len(chain) - 1)
+    on = (_hermite(np.array([(s_ref - offsets[k]) / lengths[k]]), lengths[k]) @ ctrls[k])[0]
+    if np.linalg.norm(on - x) > 1e-9 * (1.0 + total):
+        raise ModelError(f"the sliding point {show(x.tolist())} is not on the centreline of element{'s' * (len(chain) > 1)} "
+                         f"{chain if len(chain) > 1 else chain[0]} at the reference (the nearest point is "
+                         f"{show(on.tolist())}, s = {s_ref:.6g}); place the body point on it")
     node = model.add_node(r=[s_ref] + [0.0] * (model.m - 1))
     if model.m > 1:
         model.fix(node, "r", range(1, model.m), [0.0] * (model.m - 1))
     mk = [point(model, body, x)]
-    for n in conn:
+    for n in conns[k]:
         mk += [Marker([(n, "r", 1.0)], np.zeros(model.m), "point", f"node {n}"),
                Marker([(n, "r_x", 1.0)], np.zeros(model.m), "direction", f"node {n} r_x")]
     mk.append(Marker([(node, "r", 1.0)], np.zeros(model.m), "coordinate", "arc coordinate s"))
-    inst = add_constraint(model, f"slide_{model.m}d", mk, {"L": L, "d": 0.0}, name=name or "slide")
-    inst.slide = Slide(node, idx, e, 0.0, L)
+    inst = add_constraint(model, f"slide_{model.m}d", mk, {"L": lengths[k], "d": float(offsets[k])},
+                          name=name or "slide")
+    inst.slide = Slide(node, idx, chain, [tuple(c) for c in conns], lengths, [float(o) for o in offsets[:-1]], k)
     return inst

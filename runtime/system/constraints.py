@@ -99,9 +99,12 @@ class Multibody:
         self.n_eq = n_eq
         self.labels = [f"{inst.name}: {eq}" for kd in self.kinds for inst in kd.instances for eq in kd.k.equations]
         self.bodies = list(model.rigid_bodies)
-        # sliding joints: (instance, the coordinate of s, its range on the element)
-        self.slides = [(inst, system.slot_of[(inst.slide.node, "r", 0)], inst.slide.d, inst.slide.d + inst.slide.L)
-                       for kd in self.kinds for inst in kd.instances if inst.slide is not None]
+        # sliding joints: their arc coordinates and active elements (the model's Slide is not changed)
+        self.slides = [_ActiveSlide(kd, i, inst, system) for kd in self.kinds for i, inst in enumerate(kd.instances)
+                       if inst.slide is not None]
+        # a slide along several elements changes its kind's marker matrix C as s moves: the C assembly
+        # (runtime/engines/saddle.c) holds copies of C, so such systems take the numpy path
+        self.switching = any(len(a.slide.elements) > 1 for a in self.slides)
         self.loads = list(model.time_loads)
         self.t = 0.0
         self.load_factor = 1.0  # a static load step's factor on the torques (the other loads are in F_ext)
@@ -140,7 +143,7 @@ class Multibody:
         """The coordinates the rigid bodies carry (with mass, so free ones need no element) and the
         sliding joints' arc coordinates (massless: their rows are λ·r'(s) = 0)."""
         return np.concatenate([self.body_coordinates(b).ravel() for b in self.bodies]
-                              + [np.array([g for _, g, _, _ in self.slides], dtype=np.int64)])
+                              + [np.array([a.g for a in self.slides], dtype=np.int64)])
 
     # ------------------------------------------------------------------ time
     def set_time(self, t: float) -> None:
@@ -225,18 +228,27 @@ class Multibody:
 
     # ------------------------------------------------------------------ constraints
     def check_slides(self, q: np.ndarray) -> None:
-        """A sliding point must stay on its element: the centreline's cubic extrapolates smoothly
-        beyond it, so a converged state there would be quietly wrong."""
-        for inst, g, lo, hi in self.slides:
-            s, tol = float(q[g]), 1e-9 * (hi - lo)
+        """A sliding point must stay on its chain of elements: the last centreline's cubic
+        extrapolates smoothly beyond it, so a converged state there would be quietly wrong."""
+        for a in self.slides:
+            s, lo, hi = float(q[a.g]), a.slide.d[0], a.slide.d[-1] + a.slide.L[-1]
+            tol = 1e-9 * (hi - lo)
             if not lo - tol <= s <= hi + tol:
                 raise ModelError(
-                    f"{inst.name}: the sliding point left its element at t = {self.t:.6g} (arc coordinate s = {s:.6g}, "
-                    f"the element spans [{lo:.6g}, {hi:.6g}]); sliding across elements is not supported: use a longer "
-                    "element for the slide (or stop the run before this time)")
+                    f"{a.inst.name}: the sliding point left its element{'s' * (len(a.slide.elements) > 1)} at "
+                    f"t = {self.t:.6g} (arc coordinate s = {s:.6g}, the elements span [{lo:.6g}, {hi:.6g}]); give "
+                    "slide_along the elements beyond (a longer chain), or stop the run before this time")
+
+    def follow_slides(self, q: np.ndarray) -> None:
+        """Make each sliding joint act on the element of its chain that holds s at q (at every
+        Newton iterate: the centreline is C¹ across a node, so Φ is too, and Newton converges
+        on the element where the state ends)."""
+        for a in self.slides:
+            a.follow(float(q[a.g]))
 
     def phi(self, q: np.ndarray) -> np.ndarray:
         if self.slides:  # once per saved step (the violation) and at the start
+            self.follow_slides(q)
             self.check_slides(q)
         out = np.empty(self.n_eq)
         for kd in self.kinds:
@@ -245,6 +257,8 @@ class Multibody:
 
     def jacobian_triplets(self, q: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Φ(q, t) and Φ_q as (rows, cols, values) over all coordinates (duplicates add)."""
+        if self.switching:
+            self.follow_slides(q)
         phi = np.empty(self.n_eq)
         rows, cols, vals = [], [], []
         for kd in self.kinds:
@@ -264,6 +278,8 @@ class Multibody:
     def hessian_triplets(self, q: np.ndarray, lam: np.ndarray) -> tuple | None:
         """∂(Φ_qᵀλ)/∂q = Σ_kinds Cᵀ blockdiag(H_w(λ)) C as (rows, cols, values), or None if every
         kind is linear."""
+        if self.switching:
+            self.follow_slides(q)
         rows, cols, vals = [], [], []
         for kd in self.kinds:
             if kd.k.linear:
@@ -315,6 +331,8 @@ class Multibody:
 
     def quadratic_velocity_term(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(Φ_q v)_q v: per equation i, (C v)ᵀ ∂²Φ_i/∂w² (C v) (zero for the linear kinds)."""
+        if self.switching:
+            self.follow_slides(q)
         out = np.zeros(self.n_eq)
         for kd in self.kinds:
             if kd.k.linear:
@@ -326,3 +344,40 @@ class Multibody:
                 H = kd.k.hessian(w, kd.par, lam)
                 out[kd.first + e:kd.first + kd.n_eq:kd.k.n_eq] = np.einsum("ni,nij,nj->n", cv, H, cv)
         return out
+
+
+class _ActiveSlide:
+    """A sliding joint during a run: the element of its chain it acts on, switched by rewriting the
+    columns of its node markers (r0, r0', r1, r1') in its kind's C and its parameters L, d."""
+
+    def __init__(self, kd: _Kind, i: int, inst, system):
+        self.kd, self.i, self.inst, self.slide = kd, i, inst, inst.slide
+        self.system = system
+        self.g = system.slot_of[(self.slide.node, "r", 0)]
+        self.k = self.slide.start
+        m = system.model.m
+        # C's entries of this instance's node markers (markers 1…4 of slide_{m}d): (entry, marker, component)
+        sel = np.flatnonzero((kd.c_inst == i) & (kd.c_j >= m) & (kd.c_j < 5 * m))
+        self.entries = sel
+        self.marker = kd.c_j[sel] // m
+        self.comp = kd.c_j[sel] % m
+        self.iL, self.id = kd.k.params.index("L"), kd.k.params.index("d")
+
+    def follow(self, s: float) -> None:
+        sl, k = self.slide, self.k
+        while k + 1 < len(sl.elements) and s > sl.d[k] + sl.L[k]:
+            k += 1
+        while k > 0 and s < sl.d[k]:
+            k -= 1
+        if k != self.k:
+            self.switch(k)
+
+    def switch(self, k: int) -> None:
+        kd, so = self.kd, self.system.slot_of
+        nodes = self.slide.nodes[k]
+        for e, j, c in zip(self.entries, self.marker, self.comp):
+            kd.c_col[e] = so[(nodes[(j - 1) // 2], "r" if (j - 1) % 2 == 0 else "r_x", int(c))]
+        kd.g_cols = np.repeat(kd.c_col, kd.k.n_eq)
+        kd.C = sps.csr_matrix((kd.c_val, (kd.c_row, kd.c_col)), shape=kd.C.shape)
+        kd.par[self.i, self.iL], kd.par[self.i, self.id] = self.slide.L[k], self.slide.d[k]
+        self.k = k

@@ -60,14 +60,15 @@ def test_phi_jacobian_and_tangent_of_the_sliding_joint_equal_finite_differences_
     assert np.allclose(H, H.T, atol=1e-12)
 
 
-@pytest.mark.parametrize("element, m_dim", [("planar_beam_gi", 2), ("spatial_cable", 3)])
-def test_a_point_slides_down_a_fixed_incline_as_half_g_sin_alpha_t_squared(element, m_dim):
+@pytest.mark.parametrize("element, m_dim, n_el", [("planar_beam_gi", 2, 1), ("spatial_cable", 3, 1),
+                                                  ("planar_beam_gi", 2, 4)])
+def test_a_point_slides_down_a_fixed_incline_as_half_g_sin_alpha_t_squared(element, m_dim, n_el):
     alpha, L, s0, mass = math.radians(30), 4.0, 0.5, 2.0
     u = np.array([math.cos(alpha), -math.sin(alpha), 0.0][:m_dim])  # down the slope
     if m_dim == 3:  # turned out of the plane about the vertical: any direction with the same slope
         u = np.array([math.cos(alpha) * 0.6, -math.sin(alpha), math.cos(alpha) * 0.8])
     m = Model(m_dim)
-    beam = add_beam_line(m, element, 1, (0.0,) * m_dim, tuple(L * u), EA=1e7, EI=1e3, rhoA=1.0)
+    beam = add_beam_line(m, element, n_el, (0.0,) * m_dim, tuple(L * u), EA=1e7, EI=1e3, rhoA=1.0)
     for n in beam.nodes:
         m.clamp(n)
     gvec = np.zeros(m_dim)
@@ -75,11 +76,12 @@ def test_a_point_slides_down_a_fixed_incline_as_half_g_sin_alpha_t_squared(eleme
     m.add_gravity(tuple(gvec))
     p0 = tuple(s0 * u)
     b = bodies.add_rigid_body(m, mass, 0.01 if m_dim == 2 else [0.01, 0.01, 0.01], r=p0)
-    jt = joints.slide_along(m, beam, 0, b, p0, name="slider")
-    assert jt.slide.L == pytest.approx(L)
-    res = integrate(m.build(), 1.0, 1e-2, rho_inf=0.9, newton="full")
+    jt = joints.slide_along(m, beam, None, b, p0, name="slider")  # along all n_el elements
+    assert sum(jt.slide.L) == pytest.approx(L)
+    res = integrate(m.build(), 1.0 if n_el == 1 else 1.15, 1e-2, rho_inf=0.9, newton="full")
     s = res.multibody.slide_coordinate(jt)
     exact = s0 + 0.5 * G * math.sin(alpha) * res.t ** 2
+    assert exact[-1] > 3.0 or n_el == 1  # the chain: it crossed three nodes
     assert np.abs(s - exact).max() < 1e-10 * L
     assert np.abs(res.multibody.body_position(b) - exact[:, None] * u).max() < 1e-10 * L
     lam = res.multibody.reaction(jt)
@@ -122,6 +124,23 @@ def test_a_bead_on_a_stiff_light_pendulum_cable_follows_the_rigid_rod_and_conser
     assert 3.0 < drifts[0] / drifts[1] < 5.0, drifts  # O(h²) at ρ∞ = 1
 
 
+def test_a_bead_sliding_across_a_node_of_a_two_element_cable_follows_the_rigid_rod():
+    drifts = []
+    for h in (2e-3, 1e-3):
+        m = Model(2)
+        beam = add_beam_line(m, "planar_beam_gi", 2, (0.0, 0.0), (2.0, 0.0), EA=1e8, EI=1e5, rhoA=0.05)
+        m.add_gravity((0, -G))
+        joints.revolute(m, None, beam.nodes[0], (0.0, 0.0), name="pivot")
+        b = bodies.add_rigid_body(m, 1.0, 1e-3, r=(0.6, 0.0))
+        jt = joints.slide_along(m, beam, None, b, (0.6, 0.0), name="bead")
+        res = integrate(m.build(), 0.5, h, rho_inf=1.0, newton="full")
+        sv = res.multibody.slide_coordinate(jt)
+        assert sv[-1] > 1.2  # crossed the middle node at s = 1
+        assert np.abs(sv - _bead_reference(res.t, L=2.0, s0=0.6)[0]).max() < 1e-5  # measured 4.6e-6, 1.5e-6
+        drifts.append(res.energy_drift() / res.energy_scale())
+    assert 3.0 < drifts[0] / drifts[1] < 5.0, drifts  # still O(h²) across the node
+
+
 def test_the_c_assembly_runs_the_sliding_joint_as_the_numpy_path(monkeypatch):
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
 
@@ -135,11 +154,17 @@ def test_the_c_assembly_runs_the_sliding_joint_as_the_numpy_path(monkeypatch):
     b = run()
     assert a.newton_iterations == b.newton_iterations
     assert np.allclose(a.multibody.q, b.multibody.q, rtol=0, atol=1e-12)
+    # a slide along several elements rewrites its marker columns as it moves: the numpy path runs
+    m = Model(2)
+    beam = add_beam_line(m, "planar_beam_gi", 2, (0.0, 0.0), (2.0, 0.0), EA=1e7, EI=1e3, rhoA=1.0)
+    joints.slide_along(m, beam, None, bodies.add_rigid_body(m, 1.0, 1e-3, r=(0.5, 0.0)), (0.5, 0.0))
+    m.clamp(beam.nodes[0])
+    assert MultiplierEngine(m.build())._native is None and MultiplierEngine(_bead()[0].build())._native is not None
 
 
 def test_the_sliding_point_leaving_its_element_stops_the_run_clearly():
     m, beam, b, jt = _bead()
-    with pytest.raises(ModelError, match=r"bead: the sliding point left its element at t = .*not supported"):
+    with pytest.raises(ModelError, match=r"bead: the sliding point left its element at t = .*a longer chain"):
         integrate(m.build(), 0.5, 4e-3, rho_inf=1.0, newton="full")
 
 
@@ -147,17 +172,22 @@ def test_bad_sliding_joints_are_refused_clearly():
     from ancfgen.runtime.meshes.body_beams import add_body_beam_line
     m = Model(2)
     beam = add_beam_line(m, "planar_beam_gi", 2, (0.0, 0.0), (2.0, 0.0), EA=1e7, EI=1e3, rhoA=1.0)
-    with pytest.raises(ModelError, match="not on element 0's centreline"):
+    with pytest.raises(ModelError, match="not on the centreline of element 0"):
         joints.slide_along(m, beam, 0, None, (0.5, 0.1))
-    with pytest.raises(ModelError, match="outside the element"):
+    with pytest.raises(ModelError, match="outside the elements"):
         joints.slide_along(m, beam, 0, None, (0.5, 0.0), s0=1.5)
     with pytest.raises(ModelError, match="element 2 does not exist"):
         joints.slide_along(m, beam, 2, None, (0.5, 0.0))
     with pytest.raises(ModelError, match="s0 .* must be a finite number"):
         joints.slide_along(m, beam, 0, None, (0.5, 0.0), s0=float("nan"))
-    jt = joints.slide_along(m, beam, 1, None, (1.25, 0.0))  # s counts from the element's first node
+    with pytest.raises(ModelError, match="not a chain"):
+        joints.slide_along(m, beam, [1, 0], None, (0.5, 0.0))
+    jt = joints.slide_along(m, beam, 1, None, (1.25, 0.0))  # s counts from the chain's first node
     assert jt.slide.element == 1 and jt.params == {"L": 1.0, "d": 0.0}
     assert m.node_vectors[jt.slide.node]["r"][0] == pytest.approx(0.25, abs=1e-14)
+    jt = joints.slide_along(m, beam, None, None, (1.25, 0.0))  # the whole beam: s from its first node
+    assert jt.slide.element == 1 and jt.params == {"L": 1.0, "d": 1.0}
+    assert m.node_vectors[jt.slide.node]["r"][0] == pytest.approx(1.25, abs=1e-14)
     m3 = Model(3)
     quad = add_body_beam_line(m3, "fp_beam3d_27", 1, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0), b=0.1, h=0.1, E=2e11, nu=0.3,
                               rho=7800)
@@ -184,3 +214,23 @@ def test_the_gondola_sliding_along_exudyns_wire_matches_objectjointsliding2d():
     assert moved > 5e-3
     assert np.abs(ours["s"] - x["s"]).max() < 1e-6 * moved
     assert np.abs(ours["body"] - x["body"]).max() < 1e-6 * moved
+
+
+def test_the_gondola_crossing_into_the_next_element_converges_to_exudyns_run():
+    pytest.importorskip("exudyn")
+    import warnings
+
+    from ancfgen.examples import sliding_joint as ex
+    T, s0, side = 0.4, 1.25, 0.005  # a 5 mm wire: the gondola crosses into element 2 (s = 4/3) at t ≈ 0.263 s
+    diffs = []
+    for h in (1e-3, 5e-4):
+        ours = ex.simulate(h, T, s0=s0, side=side)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            x = ex.simulate_exudyn(h, T, s0=s0, side=side)
+        assert ours["s"][-1] > 1.5 and ours["result"].multibody.violation < 1e-12
+        diffs.append(np.abs(ours["s"] - x["s"]).max())
+    # measured: 1.7e-5 → 8.6e-6 m; after the crossing Exudyn's s converges as O(h) (its marker switches after a
+    # step), ours faster (1.5497575, 1.5497650, 1.5497661, 1.5497662 m at t = 0.4 s for h = 1e-3 … 1.25e-4)
+    assert diffs[0] < 3e-5
+    assert diffs[1] < 0.6 * diffs[0], diffs
