@@ -141,25 +141,14 @@ def test_a_bead_sliding_across_a_node_of_a_two_element_cable_follows_the_rigid_r
     assert 3.0 < drifts[0] / drifts[1] < 5.0, drifts  # still O(h²) across the node
 
 
-def test_the_c_assembly_runs_the_sliding_joint_as_the_numpy_path(monkeypatch):
+def test_a_system_with_a_sliding_joint_takes_the_numpy_path():
+    # the range check and the switch between elements are in Python; the C assembly and loop have neither
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
-
-    def run():
-        m, beam, b, jt = _bead()
-        return integrate(m.build(), 0.1, 2e-3, rho_inf=0.9, newton="full")
-
-    monkeypatch.setattr(MultiplierEngine, "use_native", False)
-    a = run()
-    monkeypatch.setattr(MultiplierEngine, "use_native", True)
-    b = run()
-    assert a.newton_iterations == b.newton_iterations
-    assert np.allclose(a.multibody.q, b.multibody.q, rtol=0, atol=1e-12)
-    # a slide along several elements rewrites its marker columns as it moves: the numpy path runs
-    m = Model(2)
-    beam = add_beam_line(m, "planar_beam_gi", 2, (0.0, 0.0), (2.0, 0.0), EA=1e7, EI=1e3, rhoA=1.0)
-    joints.slide_along(m, beam, None, bodies.add_rigid_body(m, 1.0, 1e-3, r=(0.5, 0.0)), (0.5, 0.0))
-    m.clamp(beam.nodes[0])
-    assert MultiplierEngine(m.build())._native is None and MultiplierEngine(_bead()[0].build())._native is not None
+    assert MultiplierEngine(_bead()[0].build())._native is None
+    m, b, jt = _bead()[0], None, None
+    m.constraints = [c for c in m.constraints if c.slide is None]
+    m.fix(len(m.node_vectors) - 1)  # the slide's node, now unused
+    assert MultiplierEngine(m.build())._native is not None  # the same model without it: C
 
 
 def test_the_sliding_point_leaving_its_element_stops_the_run_clearly():
