@@ -145,9 +145,9 @@ def test_a_system_with_a_sliding_joint_takes_the_numpy_path():
     # the range check and the switch between elements are in Python; the C assembly and loop have neither
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
     assert MultiplierEngine(_bead()[0].build())._native is None
-    m, b, jt = _bead()[0], None, None
-    m.constraints = [c for c in m.constraints if c.slide is None]
-    m.fix(len(m.node_vectors) - 1)  # the slide's node, now unused
+    m, _, _, jt = _bead()
+    m.constraints = [c for c in m.constraints if c is not jt]
+    m.fix(jt.slide.node)  # the slide's node, now unused
     assert MultiplierEngine(m.build())._native is not None  # the same model without it: C
 
 
