@@ -55,7 +55,8 @@ class MultiplierEngine(SerialEngine):
         self._D = None
         self._Kdiag = None
         self._Adense = None
-        self._native = NativeSaddle.make(self) if self.use_native else None
+        # a sliding joint: its range check and its switch between elements are in Python (system/constraints.py)
+        self._native = NativeSaddle.make(self) if self.use_native and not self.mb.slides else None
         self._dense_native = self._native is not None and self.nx + self.nl <= self.DENSE_MAX
 
     # ------------------------------------------------------------------ vectors

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..system.validate import show
-from .bodies import FRAME, ConstraintInstance, Marker, RigidBody, add_constraint
+from .bodies import FRAME, ConstraintInstance, Marker, RigidBody, Slide, add_constraint
 
 if TYPE_CHECKING:
     from ..model.model import Model
@@ -242,3 +242,137 @@ def drive_position(model: "Model", body, where, direction, s: Callable[[float], 
     names = [f"n{c}" for c in "xyz"[:model.m]]
     return add_constraint(model, f"position_driver_{model.m}d", [mk], dict(zip(names, map(float, d))),
                drive=lambda t: {"s": s0 + float(s(t))}, name=name or "drive position")
+
+
+# ---------------------------------------------------------------------- the sliding joint
+def _hermite(xi: np.ndarray, L: float) -> np.ndarray:
+    """(n, 4) cubic Hermite shape functions of r0, r0', r1, r1' (the centreline of cables and beams)."""
+    x = np.asarray(xi, float)
+    return np.stack([1 - 3 * x ** 2 + 2 * x ** 3, L * (x - 2 * x ** 2 + x ** 3), 3 * x ** 2 - 2 * x ** 3,
+                     L * (x ** 3 - x ** 2)], axis=-1)
+
+
+def _hermite_derivative(xi: np.ndarray, L: float, k: int) -> np.ndarray:
+    """The k-th ξ-derivative (k ≤ 2) of ``_hermite``."""
+    x = np.asarray(xi, float)
+    if k == 0:
+        return _hermite(x, L)
+    if k == 1:
+        return np.stack([-6 * x + 6 * x ** 2, L * (1 - 4 * x + 3 * x ** 2), 6 * x - 6 * x ** 2, L * (3 * x ** 2 - 2 * x)], -1)
+    return np.stack([-6 + 12 * x, L * (-4 + 6 * x), 6 - 12 * x, L * (6 * x - 2)], -1)
+
+
+def _centreline(model: "Model", es, e: int) -> tuple[list[int], float]:
+    """The element's two nodes and reference length L, after checking that its shape functions on
+    the centreline (the other reference coordinates 0) are the Hermite cubics on r and r_x that the
+    generated ``slide_{m}d`` constraint assumes."""
+    el = es.element
+    conn = [int(n) for n in es.connectivity[e]]
+    if len(conn) != 2 or any(not {"r", "r_x"} <= set(v) for v in el.node_dofs):
+        raise ModelError(f"{el.name}: a sliding joint runs along a two-node cable or beam element with r and r_x at "
+                         f"its nodes (it has {el.node_dofs})")
+    par = es.par[e]
+    r0, r1 = (model.node_vectors[n]["r"] for n in conn)
+    L = float(par[el.params.index("L")]) if "L" in el.params else float(np.linalg.norm(r1 - r0))
+    xi = np.array([0.0, 0.23, 0.5, 0.81, 1.0])
+    H = _hermite(xi, L)
+    want = np.zeros((xi.size, el.n_shape))
+    k = 0
+    for ln, vecs in enumerate(el.node_dofs):
+        for v in vecs:
+            if v in ("r", "r_x"):
+                want[:, k] = H[:, 2 * ln + (v == "r_x")]
+            k += 1
+    for mid in (0.0, 0.5):  # the centreline: the section's other reference coordinates 0 (cables) or ½ (body beams)
+        pts = np.full((xi.size, el.dim), mid)
+        pts[:, 0] = xi
+        if np.allclose(el.shape(pts, par), want, rtol=0, atol=1e-12):
+            return conn, L
+    raise ModelError(f"{el.name}: its centreline is not the cubic Hermite curve on r and r_x with ξ ∈ [0, 1] "
+                     "(the generated slide constraint's shape): a sliding joint cannot run along it")
+
+
+def _nearest(ctrl: np.ndarray, L: float, x: np.ndarray) -> float:
+    """ξ ∈ [0, 1] of the reference centreline's point nearest to x: a fine sample, then Newton on
+    (r − x)·r' = 0."""
+    grid = np.linspace(0.0, 1.0, 201)
+    xi = float(grid[np.argmin(np.linalg.norm(_hermite(grid, L) @ ctrl - x, axis=1))])
+    for _ in range(50):
+        r, d1, d2 = (_hermite_derivative(np.array([xi]), L, k)[0] @ ctrl for k in (0, 1, 2))
+        g, dg = float((r - x) @ d1), float(d1 @ d1 + (r - x) @ d2)
+        step = g / dg if dg > 0 else 0.0
+        xi = min(max(xi - step, 0.0), 1.0)
+        if abs(step) < 1e-15:
+            break
+    return xi
+
+
+def slide_along(model: "Model", element_set, elements, body, where, s0: float | None = None,
+                name: str = "") -> ConstraintInstance:
+    """A sliding joint: the point of ``body`` (a RigidBody, an ANCF node, or None for a point fixed
+    in space) at ``where`` (in space, at the reference) slides without friction along the
+    centreline of a chain of cable or beam ``elements`` of ``element_set`` (an ElementSet or the
+    mesh of ``add_beam_line``; one element index, a list of consecutive ones, or None: all of the
+    set's, in order). Its arc coordinate s, the reference length along the chain from its first
+    node, is a new unknown of the system: massless, carried by a node of its own
+    (``inst.slide.node``), its history in ``res.multibody.slide_coordinate(inst)``. ``where`` must
+    lie on the chain's reference centreline; ``s0`` defaults to the arc coordinate there. The
+    joint follows s from element to element within the chain (the active element is chosen at
+    every Newton iterate; the Python engine's numpy assembly then runs); a run stops with a
+    ModelError when s leaves the chain (docs/multibody.md)."""
+    # a beam mesh (add_beam_line) or its element set
+    idx = model._set_index(getattr(element_set, "elements", element_set), "slide_along")
+    es = model.element_sets[idx]
+    if elements is None:
+        chain = list(range(es.n))
+    else:
+        try:
+            chain = [int(elements)] if np.ndim(elements) == 0 else [int(e) for e in elements]
+        except (TypeError, ValueError):
+            raise ModelError(f"elements {show(elements)} must be an element index or a list of them") from None
+    if not chain:
+        raise ModelError("slide_along needs at least one element")
+    for e in chain:
+        if not 0 <= e < es.n:
+            raise ModelError(f"element {e} does not exist (the set has {es.n})")
+    x = _vec(model, "point", where)
+    nv = model.node_vectors
+    conns, lengths, ctrls = [], [], []
+    for e in chain:
+        conn, L = _centreline(model, es, e)
+        if conns and conns[-1][1] != conn[0]:
+            raise ModelError(f"elements {chain} are not a chain: element {e} does not start at the node where the one "
+                             f"before it ends (node {conns[-1][1]}); list them in order along the cable")
+        conns.append(conn)
+        lengths.append(L)
+        ctrls.append(np.stack([nv[conn[0]]["r"], nv[conn[0]]["r_x"], nv[conn[1]]["r"], nv[conn[1]]["r_x"]]))
+    offsets = np.concatenate([[0.0], np.cumsum(lengths)])
+    total = float(offsets[-1])
+    if s0 is None:
+        best = min(((np.linalg.norm((_hermite(np.array([xi]), L) @ c)[0] - x), offsets[k] + xi * L)
+                    for k, (c, L) in enumerate(zip(ctrls, lengths)) for xi in [_nearest(c, L, x)]), key=lambda t: t[0])
+        s_ref = float(best[1])
+    else:
+        if isinstance(s0, bool) or not isinstance(s0, (int, float, np.floating)) or not math.isfinite(s0):
+            raise ModelError(f"the arc coordinate s0 {show(s0)} must be a finite number (metres along the chain)")
+        s_ref = float(s0)
+    if not 0.0 <= s_ref <= total:
+        raise ModelError(f"the arc coordinate s0 = {s_ref:.6g} is outside the elements (s ∈ [0, {total:.6g}])")
+    k = min(int(np.searchsorted(offsets, s_ref, side="right")) - 1, len(chain) - 1)
+    on = (_hermite(np.array([(s_ref - offsets[k]) / lengths[k]]), lengths[k]) @ ctrls[k])[0]
+    if np.linalg.norm(on - x) > 1e-9 * (1.0 + total):
+        raise ModelError(f"the sliding point {show(x.tolist())} is not on the centreline of element{'s' * (len(chain) > 1)} "
+                         f"{chain if len(chain) > 1 else chain[0]} at the reference (the nearest point is "
+                         f"{show(on.tolist())}, s = {s_ref:.6g}); place the body point on it")
+    node = model.add_node(r=[s_ref] + [0.0] * (model.m - 1))
+    if model.m > 1:
+        model.fix(node, "r", range(1, model.m), [0.0] * (model.m - 1))
+    mk = [point(model, body, x)]
+    for n in conns[k]:
+        mk += [Marker([(n, "r", 1.0)], np.zeros(model.m), "point", f"node {n}"),
+               Marker([(n, "r_x", 1.0)], np.zeros(model.m), "direction", f"node {n} r_x")]
+    mk.append(Marker([(node, "r", 1.0)], np.zeros(model.m), "coordinate", "arc coordinate s"))
+    inst = add_constraint(model, f"slide_{model.m}d", mk, {"L": lengths[k], "d": float(offsets[k])},
+                          name=name or "slide")
+    inst.slide = Slide(node, idx, chain, [tuple(c) for c in conns], lengths, [float(o) for o in offsets[:-1]], k)
+    return inst
