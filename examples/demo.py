@@ -39,7 +39,7 @@ ESTIMATE_S = {"specht_triangle": 24.8, "clough_felippa_quad": 17.4, "fp_shell_48
               "fp_shell_48_eas": 15.9, "fp_beam3d_24_ellipse": 4.4, "fp_shell_48_ans_eas": 30.0,
               "fp_beam3d_24_curved": 8.0}
 EXAMPLE_ESTIMATE_S = {"cantilever_gravity": 0.5, "elastica": 1, "pendulum": 1, "cantilever_frequencies": 0.5,
-                      "spatial_cable": 1, "plate": 2.5, "timoshenko": 5.5, "multibody": 8}
+                      "spatial_cable": 1, "plate": 2.5, "timoshenko": 5.5, "multibody": 13}
 QUICK_CHECKS = ("planar_beam", "spatial_cable", "acm_plate_linear")  # --quick: one element of each kind
 
 

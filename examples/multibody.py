@@ -7,6 +7,9 @@
   Exudyn is installed.
 - The spin-up of Simo & Vu-Quoc (examples/spin_up.py): the work of the hub's driver balances the
   energy, with an error of order h².
+- The spatial four-bar of Exudyn's fourBarMechanism3D.py (examples/four_bar.py): the rigid linkage
+  against its one equation in the crank angle (scipy), the coupler of fully parameterised beams
+  (fp_beam3d_24, stiff) against the same, and a cable coupler against Exudyn when installed.
 """
 from __future__ import annotations
 
@@ -99,9 +102,44 @@ def run(out: Path | None = None, quick: bool = False) -> list[Row]:
             gaps.append(float(np.abs(E - E[0] - W).max() / np.abs(E).max()))
     rows.append(Row("spin-up (Simo & Vu-Quoc): order in h of |E − E0 − W_driver|", float(np.log2(gaps[0] / gaps[1])),
                     2.0, t.elapsed, "", f"relative gaps {gaps[0]:.2g}, {gaps[1]:.2g} at h = {hs[0]:g}, {hs[1]:g}", 0.1))
+    rows += four_bar_rows(quick)
     if out is not None:
         res.multibody.plot_reactions(res.t, Path(out) / "slider_crank_reactions.png")
         from ancfgen import plot
         plot.time_history(ours["t"], {"mid-span deflection": ours["deflection"]}, Path(out) / "slider_crank_rod.png",
                           "flexible slider-crank: the rod's mid-span deflection", "deflection [m]")
+    return rows
+
+
+def four_bar_rows(quick: bool) -> list[Row]:
+    """The spatial four-bar (examples/four_bar.py): rigid and with a stiff fp_beam3d_24 coupler
+    against the rigid linkage's one equation; a cable coupler against Exudyn when installed."""
+    from ancfgen.examples import four_bar
+    rows = []
+    h, t_end = 2e-3, (1.0 if quick else 2.0)
+    ref = four_bar.reference_angle(t_end)
+    with timed() as t:
+        r = four_bar.simulate(0, h, t_end)
+    rows.append(Row(f"spatial four-bar (Exudyn's fourBarMechanism3D), rigid: crank angle at t = {t_end:g} s (h = {h:g})",
+                    float(r["phi"][-1]), float(ref(t_end)), t.elapsed, "rad",
+                    f"reference: its one equation (scipy); max |Φ| {r['result'].multibody.violation:.1e}", 1e-4))
+    with timed() as t:
+        f = four_bar.simulate(4, h, t_end)
+    rows.append(Row(f"spatial four-bar, coupler of 4 fp_beam3d_24 (E = {four_bar.E_COUPLER:g}): crank angle at t = "
+                    f"{t_end:g} s", float(f["phi"][-1]), float(ref(t_end)), t.elapsed, "rad",
+                    f"reference: the rigid linkage's equation; mid-span deflection ≤ {np.abs(f['deflection']).max():.2g} m",
+                    1e-4))
+    tc = 0.6 if quick else 1.0
+    with timed() as t:
+        ours = four_bar.simulate(4, h, tc, E=2e9, element="spatial_cable_gi")
+    try:
+        theirs = four_bar.simulate_exudyn(4, h, tc, E=2e9)
+        d = float(np.abs(ours["deflection"] - theirs["deflection"]).max() / np.abs(theirs["deflection"]).max())
+        rows.append(Row("spatial four-bar, cable coupler n=4: mid-span deflection vs Exudyn (max rel. difference)", d, 0.0,
+                        t.elapsed, "", f"ObjectANCFCable; Exudyn solve {theirs['solve']:.3f} s, ours {ours['solve']:.3f} s",
+                        1e-6))
+    except ImportError:
+        rows.append(Row("spatial four-bar, cable coupler n=4: max |mid-span deflection|",
+                        float(np.abs(ours["deflection"]).max()), 0.0, t.elapsed, "m",
+                        "Exudyn is not installed (pip install exudyn) for the side-by-side check"))
     return rows
