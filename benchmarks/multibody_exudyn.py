@@ -1,13 +1,14 @@
-"""The flexible slider-crank (ancfgen.examples.slider_crank) and the spin-up of Simo & Vu-Quoc
-(ancfgen.examples.spin_up) side by side with Exudyn, one run.
+"""The flexible slider-crank (ancfgen.examples.slider_crank), the spin-up of Simo & Vu-Quoc
+(ancfgen.examples.spin_up) and the spatial four-bar of Exudyn's fourBarMechanism3D.py with a flexible
+coupler (ancfgen.examples.four_bar) side by side with Exudyn, one run.
 
 For each number of elements: the largest difference of the output history (the rod's mid-span
-deflection, the tip's deflection in the rotating frame), relative to its largest value, and the wall times of each side from scratch — model + build
+deflection, the tip's deflection in the rotating frame, the coupler's mid-span deflection), relative to its largest value, and the wall times of each side from scratch — model + build
 (Exudyn: model + Assemble) and the solve — with their ratios (> 1: ancfgen faster). Both sides:
 generalized-α ρ∞ = 0.9 (Arnold–Brüls, index 3), full Newton, increment criterion 1e-10, fixed
 step h, one thread.
 
-    python benchmarks/multibody_exudyn.py [--quick]
+    python benchmarks/multibody_exudyn.py [--quick] [--four-bar]
 """
 from __future__ import annotations
 
@@ -18,17 +19,18 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from ancfgen.examples import slider_crank, spin_up  # noqa: E402
+from ancfgen.examples import four_bar, slider_crank, spin_up  # noqa: E402
 
 
-def _table(title: str, module, ns, h: float, t_end: float) -> None:
+def _table(title: str, module, ns, h: float, t_end: float, ours_kw: dict | None = None,
+           theirs_kw: dict | None = None) -> None:
     print(f"{title}, h = {h:g}, t_end = {t_end:g} s ({int(round(t_end / h))} steps)")
     print(f"{'n':>4} {'max |Δ|/max|out|':>17} {'ours build':>11} {'ours solve':>11} {'Exudyn build':>13} "
           f"{'Exudyn solve':>13} {'solve ratio':>12} {'end-to-end ratio':>17}")
     for n in ns:
-        ours = module.simulate(n, h, t_end)
+        ours = module.simulate(n, h, t_end, **(ours_kw or {}))
         try:
-            theirs = module.simulate_exudyn(n, h, t_end)
+            theirs = module.simulate_exudyn(n, h, t_end, **(theirs_kw or {}))
         except ImportError:
             print(f"{n:>4} (Exudyn is not installed: pip install exudyn)")
             continue
@@ -41,8 +43,16 @@ def _table(title: str, module, ns, h: float, t_end: float) -> None:
 def main(argv: list[str]) -> int:
     quick = "--quick" in argv
     ns = (4, 16) if quick else (4, 16, 64)
-    _table("flexible slider-crank", slider_crank, ns, 1e-4, 0.01 if quick else 0.04)
-    _table("spin-up (Simo & Vu-Quoc)", spin_up, ns, 0.01, 1.0 if quick else 4.0)
+    if "--four-bar" not in argv:  # --four-bar: only the four-bar's tables
+        _table("flexible slider-crank", slider_crank, ns, 1e-4, 0.01 if quick else 0.04)
+        _table("spin-up (Simo & Vu-Quoc)", spin_up, ns, 0.01, 1.0 if quick else 4.0)
+    # the four-bar's coupler: the same law on both sides (spatial_cable_gi / ObjectANCFCable), then our fully
+    # parameterised coupler against the same Exudyn cable (different models: equal n and h only)
+    tf = 0.5 if quick else 1.0
+    _table("spatial four-bar, cable coupler (spatial_cable_gi / ObjectANCFCable), E = 2e9", four_bar, ns, 2e-3, tf,
+           {"E": 2e9, "element": "spatial_cable_gi"}, {"E": 2e9})
+    _table("spatial four-bar, fp_beam3d_24 coupler / Exudyn's cable coupler (not the same model), E = 2e9", four_bar,
+           ns, 2e-3, tf, {"E": 2e9}, {"E": 2e9})
     return 0
 
 
