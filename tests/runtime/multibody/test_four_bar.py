@@ -104,8 +104,9 @@ def test_the_four_bar_against_exudyn():
     dmax = np.abs(theirs["deflection"]).max()
     assert dmax > 1e-4
     assert np.abs(ours["deflection"] - theirs["deflection"]).max() < 1e-6 * dmax
-    # rigid: both converge to the one-equation reference; they differ by much less than either's error
+    # rigid: both converge to the one-equation reference (3.2e-7 rad here) and differ by O(h²) of another
+    # kind, much less (measured 3.1e-11 rad over these 0.6 s; 8.4e-6 over 2 s as the swing speeds up)
     ref = fb.reference_angle(t_end)
     a, b = fb.simulate(0, h, t_end), fb.simulate_exudyn(0, h, t_end)
     gap, err = np.abs(a["phi"] - b["phi"]).max(), np.abs(b["phi"] - ref(b["t"])).max()
-    assert gap < 0.2 * err
+    assert gap < 1e-9 and gap < 1e-2 * err
