@@ -30,7 +30,7 @@ Exudyn's flexible counterpart for the timings is a coupler of ObjectANCFCable el
 ancfgen's spatial_cable_gi) on spherical joints — a like-for-like cost at equal n and h, not an
 equal model.
 
-    python -m ancfgen.examples.four_bar [n_elements (0: rigid)] [h] [t_end]
+    python -m ancfgen.examples.four_bar [n_elements (0: rigid)] [h] [t_end] [element] [E] [--exudyn]
 """
 from __future__ import annotations
 
@@ -207,15 +207,27 @@ def simulate_exudyn(n: int, h: float, t_end: float, rho_inf: float = 0.9, E: flo
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
+    exudyn = "--exudyn" in argv
+    argv = [a for a in argv if not a.startswith("--")]
     n = int(argv[0]) if argv else 0
     h = float(argv[1]) if len(argv) > 1 else 2e-3
     t_end = float(argv[2]) if len(argv) > 2 else 2.0
-    r = simulate(n, h, t_end)
+    element = argv[3] if len(argv) > 3 else "fp_beam3d_24"
+    E = float(argv[4]) if len(argv) > 4 else E_COUPLER
+    r = simulate(n, h, t_end, E=E, element=element)
     ref = reference_angle(t_end)(r["t"])
     print(r["result"])
     print(f"n = {n}: crank angle at t = {t_end:g} s {math.degrees(r['phi'][-1]):.6f}°, rigid reference "
           f"{math.degrees(ref[-1]):.6f}°, max |Δφ| {np.abs(r['phi'] - ref).max():.3g} rad, max |Φ| "
           f"{r['result'].multibody.violation:.2g}; build {r['build']:.3f} s, solve {r['solve']:.3f} s")
+    if exudyn:  # --exudyn: the same model in Exudyn (for n > 0 its cable coupler)
+        x = simulate_exudyn(n, h, t_end, E=E)
+        msg = f"Exudyn: max |Δφ| from the reference {np.abs(x['phi'] - ref).max():.3g} rad, from ours " \
+              f"{np.abs(x['phi'] - r['phi']).max():.3g} rad"
+        if n:
+            msg += f", coupler deflection {np.abs(x['deflection'] - r['deflection']).max() / np.abs(x['deflection']).max():.3g} " \
+                   "relative"
+        print(msg + f"; solve {x['solve']:.3f} s")
     return 0
 
 
