@@ -25,10 +25,11 @@ instant; both codes step through them on the parallelogram branch.
 The flexible coupler: no Exudyn element has the law of fp_beam3d_24 (a St. Venant–Kirchhoff
 continuum on the 24-coordinate Hermite body; ObjectANCFBeam is an 18-coordinate structural beam
 with a singular mass matrix, ObjectANCFCable has no section). So the flexible linkage is checked
-against the rigid one in the stiff limit (its difference from the rigid motion falls as 1/E), and
-Exudyn's flexible counterpart for the timings is a coupler of ObjectANCFCable elements (the law of
-ancfgen's spatial_cable_gi) on spherical joints — a like-for-like cost at equal n and h, not an
-equal model.
+against the rigid one in the stiff limit (its difference from the rigid motion falls as 1/E).
+Exudyn's flexible model (``simulate_exudyn(n > 0)``) is a coupler of ObjectANCFCable elements on
+spherical pins; ``element="spatial_cable_gi"`` builds the same here (the same law and joints: equal
+to round-off up to the rigid cranks' rotation coordinates). The fp coupler against that cable is a
+cost at equal n and h, not an equal model.
 
     python -m ancfgen.examples.four_bar [n_elements (0: rigid)] [h] [t_end] [element] [E] [--exudyn]
 """
