@@ -6,7 +6,8 @@ For each number of elements: the largest difference of the output history (the r
 deflection, the tip's deflection in the rotating frame, the coupler's mid-span deflection), relative to its largest value, and the wall times of each side from scratch — model + build
 (Exudyn: model + Assemble) and the solve — with their ratios (> 1: ancfgen faster). Both sides:
 generalized-α ρ∞ = 0.9 (Arnold–Brüls, index 3), full Newton, increment criterion 1e-10, fixed
-step h, one thread.
+step h, one thread; each side from scratch (a fresh model every run), best of 3 (--quick) or 5 runs,
+interleaved.
 
     python benchmarks/multibody_exudyn.py [--quick] [--four-bar]
 """
@@ -22,18 +23,29 @@ import numpy as np  # noqa: E402
 from ancfgen.examples import four_bar, slider_crank, spin_up  # noqa: E402
 
 
-def _table(title: str, module, ns, h: float, t_end: float, ours_kw: dict | None = None,
+def _best(runs: list[dict]) -> dict:
+    """The last run's outputs with each phase's best time over the runs."""
+    out = dict(runs[-1])
+    for k in ("build", "solve"):
+        out[k] = min(r[k] for r in runs)
+    return out
+
+
+def _table(title: str, module, ns, h: float, t_end: float, repeat: int, ours_kw: dict | None = None,
            theirs_kw: dict | None = None) -> None:
-    print(f"{title}, h = {h:g}, t_end = {t_end:g} s ({int(round(t_end / h))} steps)")
+    print(f"{title}, h = {h:g}, t_end = {t_end:g} s ({int(round(t_end / h))} steps), best of {repeat} interleaved")
     print(f"{'n':>4} {'max |Δ|/max|out|':>17} {'ours build':>11} {'ours solve':>11} {'Exudyn build':>13} "
           f"{'Exudyn solve':>13} {'solve ratio':>12} {'end-to-end ratio':>17}")
     for n in ns:
-        ours = module.simulate(n, h, t_end, **(ours_kw or {}))
+        mine, yours = [], []
         try:
-            theirs = module.simulate_exudyn(n, h, t_end, **(theirs_kw or {}))
+            for _ in range(repeat):  # interleaved, so that a change of the machine's load hits both sides
+                mine.append(module.simulate(n, h, t_end, **(ours_kw or {})))
+                yours.append(module.simulate_exudyn(n, h, t_end, **(theirs_kw or {})))
         except ImportError:
             print(f"{n:>4} (Exudyn is not installed: pip install exudyn)")
             continue
+        ours, theirs = _best(mine), _best(yours)
         d = np.abs(ours["deflection"] - theirs["deflection"]).max() / np.abs(theirs["deflection"]).max()
         e2e = (theirs["build"] + theirs["solve"]) / (ours["build"] + ours["solve"])
         print(f"{n:>4} {d:>17.2e} {ours['build']:>10.3f}s {ours['solve']:>10.3f}s {theirs['build']:>12.3f}s "
@@ -42,17 +54,17 @@ def _table(title: str, module, ns, h: float, t_end: float, ours_kw: dict | None 
 
 def main(argv: list[str]) -> int:
     quick = "--quick" in argv
-    ns = (4, 16) if quick else (4, 16, 64)
+    ns, repeat = (4, 16, 64), 3 if quick else 5
     if "--four-bar" not in argv:  # --four-bar: only the four-bar's tables
-        _table("flexible slider-crank", slider_crank, ns, 1e-4, 0.01 if quick else 0.04)
-        _table("spin-up (Simo & Vu-Quoc)", spin_up, ns, 0.01, 1.0 if quick else 4.0)
+        _table("flexible slider-crank", slider_crank, ns, 1e-4, 0.01 if quick else 0.04, repeat)
+        _table("spin-up (Simo & Vu-Quoc)", spin_up, ns, 0.01, 1.0 if quick else 4.0, repeat)
     # the four-bar's coupler: the same law on both sides (spatial_cable_gi / ObjectANCFCable), then our fully
     # parameterised coupler against the same Exudyn cable (different models: equal n and h only)
     tf = 0.5 if quick else 1.0
     _table("spatial four-bar, cable coupler (spatial_cable_gi / ObjectANCFCable), E = 2e9", four_bar, ns, 2e-3, tf,
-           {"E": 2e9, "element": "spatial_cable_gi"}, {"E": 2e9})
+           repeat, {"E": 2e9, "element": "spatial_cable_gi"}, {"E": 2e9})
     _table("spatial four-bar, fp_beam3d_24 coupler / Exudyn's cable coupler (not the same model), E = 2e9", four_bar,
-           ns, 2e-3, tf, {"E": 2e9}, {"E": 2e9})
+           ns, 2e-3, tf, repeat, {"E": 2e9}, {"E": 2e9})
     return 0
 
 
