@@ -40,6 +40,8 @@ _NAMES = {
     "add_triangle_mesh": "ancfgen.runtime.meshes.triangles:add_triangle_mesh",
     "structured_triangulation": "ancfgen.runtime.meshes.triangles:structured_triangulation",
     "read_mesh": "ancfgen.runtime.meshes.triangles:read_mesh",
+    "read_gmsh": "ancfgen.runtime.meshes.gmsh:read_gmsh",
+    "add_mesh": "ancfgen.runtime.meshes.gmsh:add_mesh",
     "clamp_edges": "ancfgen.runtime.meshes.triangles:clamp_edges",
     "support_edges": "ancfgen.runtime.meshes.triangles:support_edges",
     # boundary conditions and loads on any mesh (one meaning of clamp: r and every slope the boundary determines)
@@ -103,6 +105,7 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.meshes.body_beams import (add_body_beam_arc, add_body_beam_line, add_distributed_torque,
                                                    add_tip_torque)
     from ancfgen.runtime.meshes.body_plates import add_body_plate_grid
+    from ancfgen.runtime.meshes.gmsh import add_mesh, read_gmsh
     from ancfgen.runtime.meshes.conditions import (add_edge_load, add_line_load, add_surface_load, add_torque,
                                                    clamp, support)
     from ancfgen.runtime.meshes.plates import add_plate_rectangle, clamp_edge, support_edge

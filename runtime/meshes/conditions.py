@@ -32,8 +32,9 @@ import numpy as np
 from ..errors import ModelError
 from ..model.model import Model
 from ..system.validate import show
-from . import grids, triangles
+from . import gmsh, grids, triangles
 from .base import BEAM, BODY_BEAM, SHELL, Ends, Grid, Mesh
+from .gmsh import GmshSurface
 from .body_beams import add_distributed_torque, add_tip_torque
 from .triangles import TriMesh
 
@@ -68,10 +69,15 @@ def _edges(mesh: TriMesh, where: Where) -> list[int]:
 
 
 def _end(mesh: Ends, where, what: str) -> int:
+    return _ends(mesh, where, what)[0]
+
+
+def _ends(mesh: Ends, where, what: str) -> list[int]:
+    """The nodes of a beam's boundary: an end, or a physical group of a Gmsh beam (several points)."""
     if not isinstance(where, str) or where not in mesh.boundary_names:
         raise ModelError(f"{what} on the beam {_name(mesh)}: a beam's boundary is its ends {mesh.boundary_names}, "
                          f"got {show(where)}")
-    return mesh.end(where)
+    return mesh.boundary(where)
 
 
 def clamp(model: Model, mesh: Mesh, where: Where) -> None:
@@ -79,7 +85,10 @@ def clamp(model: Model, mesh: Mesh, where: Where) -> None:
     slope the boundary determines (module docstring)."""
     mesh = _mesh(mesh, "clamp")
     if isinstance(mesh, Ends):
-        model.clamp(_end(mesh, where, "clamp"))
+        for node in _ends(mesh, where, "clamp"):
+            model.clamp(node)
+    elif isinstance(mesh, GmshSurface):
+        gmsh.clamp(model, mesh, where)
     elif isinstance(mesh, Grid):
         grids.clamp(model, mesh, where)
     elif isinstance(mesh, TriMesh):
@@ -95,7 +104,10 @@ def support(model: Model, mesh: Mesh, where: Where, components: Sequence[int] | 
     mesh = _mesh(mesh, "support")
     comps = tuple(range(model.m)) if components is None else tuple(components)
     if isinstance(mesh, Ends):
-        model.fix(_end(mesh, where, "support"), "r", comps)
+        for node in _ends(mesh, where, "support"):
+            model.fix(node, "r", comps)
+    elif isinstance(mesh, GmshSurface):
+        gmsh.support(model, mesh, where, comps)
     elif isinstance(mesh, Grid):
         grids.support(model, mesh, where, comps)
     elif isinstance(mesh, TriMesh):
@@ -112,7 +124,9 @@ def add_edge_load(model: Model, mesh: Mesh, where: Where, p: Sequence[float], po
     if isinstance(mesh, Ends):
         raise ModelError(f"add_edge_load: the beam {_name(mesh)} has no edges, its ends are points; load an end with "
                          "Model.add_nodal_force(mesh.end('last'), force), or the span with add_line_load")
-    if isinstance(mesh, Grid):
+    if isinstance(mesh, GmshSurface):
+        gmsh.add_edge_load(model, mesh, where, p, points)
+    elif isinstance(mesh, Grid):
         grids.add_edge_load(model, mesh, where, p, points)
     elif isinstance(mesh, TriMesh):
         triangles.add_edge_load(model, mesh, _edges(mesh, where), p, points)
