@@ -65,6 +65,8 @@ _NAMES = {
     "drive_position": "ancfgen.runtime.multibody.joints:drive_position",
     # solvers and their results
     "solve_static": "ancfgen.runtime.solvers.static:solve_static",
+    "solve_continuation": "ancfgen.runtime.solvers.continuation:solve_continuation",
+    "ContinuationResult": "ancfgen.runtime.solvers.continuation:ContinuationResult",
     "integrate": "ancfgen.runtime.solvers.dynamic:integrate",
     "natural_frequencies": "ancfgen.runtime.solvers.eigen:natural_frequencies",
     "StaticResult": "ancfgen.runtime.solvers.results:StaticResult",
@@ -118,6 +120,7 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.output import plot, vtk
     from ancfgen.runtime.output.fields import beam_fields, section_forces, stress_fields
     from ancfgen.runtime.output.sampling import beam_polyline, sample_positions, states
+    from ancfgen.runtime.solvers.continuation import ContinuationResult, solve_continuation
     from ancfgen.runtime.solvers.dynamic import integrate
     from ancfgen.runtime.solvers.eigen import Modes, natural_frequencies
     from ancfgen.runtime.solvers.results import DynamicResult, StaticResult

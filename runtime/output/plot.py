@@ -131,6 +131,34 @@ def xy(xs: np.ndarray, ys: dict[str, np.ndarray], path: str | Path | None, xlabe
     return _save(fig, path)
 
 
+def load_displacement(result, displacements: dict[str, np.ndarray], path: str | Path | None, load: float = 1.0,
+                      reference: tuple[np.ndarray, np.ndarray] | None = None, xlabel: str = "displacement",
+                      ylabel: str = "load", title: str = ""):
+    """The load–displacement path of an arc-length solve (``solve_continuation``): load·λ against each
+    displacement series (one per label, one value per path point), its limit points marked, and an optional
+    ``reference`` curve (u, P) — a closed form, a published path — drawn behind as a line."""
+    lam = np.asarray(result.load_factors, float) * load
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    if reference is not None:
+        ax.plot(reference[0], reference[1], "-", color="0.6", lw=2.0, label="reference", zorder=1)
+    turns = list(getattr(result, "limit_points", []))
+    for lab, u in displacements.items():
+        u = np.asarray(u, float)
+        if u.shape != lam.shape:
+            raise ModelError(f"load_displacement: {lab!r} has {u.size} values, the path {lam.size} points")
+        ax.plot(u, lam, "o-", ms=2.5, lw=1.0, label=lab, zorder=3)
+        if turns:
+            ax.plot(u[turns], lam[turns], "kx", ms=7, zorder=4)
+    ax.axhline(0.0, color="0.3", lw=0.5)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title or ("limit points marked ×" if turns else ""))
+    ax.grid(True, lw=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
 def reactions(t: np.ndarray, series: dict[str, dict[str, np.ndarray]], path: str | Path | None):
     """One panel per joint, its multipliers λ against time (``MultibodyOutput.plot_reactions``)."""
     plt = _plt()

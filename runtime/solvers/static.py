@@ -77,7 +77,8 @@ def solve_static(system, *, load_steps: int = 1, atol: float = 1e-10, rtol: floa
                     f"Newton did not converge at load factor {target:.6g} (step {step:.3g}, last scaled increment "
                     f"{last.increment if last else float('nan'):.3g}, residual {last.residual if last else float('nan'):.3g}); "
                     f"the last converged load factor is {lam:.6g} (kept in .state). Try more load steps, "
-                    f"a larger max_iter, or check for a snap-through/instability", state=result, history=result.history)
+                    f"a larger max_iter, or check for a snap-through/instability (solve_continuation follows the path past a "
+                    f"limit point)", state=result, history=result.history)
             step /= 2
             log.info("load step failed at λ = %.6g; halving the step to %.3g", target, step)
     result.converged = True
