@@ -37,6 +37,7 @@ _NAMES = {
     "clamp_edge": "ancfgen.runtime.meshes.plates:clamp_edge",
     "support_edge": "ancfgen.runtime.meshes.plates:support_edge",
     "add_body_plate_grid": "ancfgen.runtime.meshes.body_plates:add_body_plate_grid",
+    "add_body_shell_cylinder": "ancfgen.runtime.meshes.body_plates:add_body_shell_cylinder",
     "add_triangle_mesh": "ancfgen.runtime.meshes.triangles:add_triangle_mesh",
     "structured_triangulation": "ancfgen.runtime.meshes.triangles:structured_triangulation",
     "read_mesh": "ancfgen.runtime.meshes.triangles:read_mesh",
@@ -106,7 +107,7 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.meshes.beams import add_beam_arc, add_beam_line
     from ancfgen.runtime.meshes.body_beams import (add_body_beam_arc, add_body_beam_line, add_distributed_torque,
                                                    add_tip_torque)
-    from ancfgen.runtime.meshes.body_plates import add_body_plate_grid
+    from ancfgen.runtime.meshes.body_plates import add_body_plate_grid, add_body_shell_cylinder
     from ancfgen.runtime.meshes.gmsh import add_mesh, read_gmsh
     from ancfgen.runtime.meshes.conditions import (add_edge_load, add_line_load, add_surface_load, add_torque,
                                                    clamp, support)

@@ -70,3 +70,41 @@ def add_body_plate_grid(model: Model, element, nx: int, ny: int, size_x: float, 
     corners = [(int(round(p[0])), int(round(p[1]))) for p in el.node_reference]  # (ξ, η) ∈ {0, 1}²
     conn = [[ids[j + dj, i + di] for di, dj in corners] for j in range(ny) for i in range(nx)]
     return PlateGrid(ids, model.add_elements(el, conn, a=a, b=b, h=h, **section), model)
+
+
+def add_body_shell_cylinder(model: Model, element, nx: int, ny: int, length: float, radius: float,
+                            angles: tuple[float, float], *, h: float, **section) -> PlateGrid:
+    """nx × ny shell elements on the cylindrical patch r(x, s) = (x, R sin θ, R cos θ), θ = s/R, of a 3-D model:
+    x ∈ [0, length] along the global x axis, θ from ``angles[0]`` to ``angles[1]`` (radians, measured from +z
+    towards +y). The material coordinates are lines of curvature with unit speed, so every node carries
+    r_x = e_x, r_y = the unit circumferential tangent (0, cos θ, −sin θ) and the director r_z = r_x × r_y =
+    (0, sin θ, cos θ), the outward unit normal; the elements' sides are a = length/nx and the arc b = R Δθ/ny.
+    The reference is stress-free through e0 = e(q0) (docs/fully_parameterised.md: exact at the mid-surface, an
+    O(h/R) error in the strain off it). Edges by name as ``add_body_plate_grid``'s: 'left' (x = 0), 'right',
+    'bottom' (θ = angles[0]), 'top'; ``node_at(x, s)`` takes material coordinates (s the arc length from
+    angles[0]). Supports that fix slope components along non-global directions need ``Model.fix`` by hand."""
+    el = load(element)
+    refuse_other_family(el, "add_body_shell_cylinder", SHELL, "a shell element")
+    if model.m != 3 or el.m != 3:
+        raise ModelError("add_body_shell_cylinder needs a 3-D model and a 3-D shell element")
+    element_counts(nx=nx, ny=ny)
+    for what, v in (("length", length), ("radius", radius), ("h", h)):
+        if not np.isfinite(v) or v <= 0:
+            raise ModelError(f"{what} = {show(v)} must be finite and > 0")
+    th = np.asarray(angles, float)
+    if th.shape != (2,) or not np.all(np.isfinite(th)) or not 0 < th[1] - th[0] <= 2 * np.pi:
+        raise ModelError(f"angles = {show(angles)} must be two finite angles θ0 < θ1 ≤ θ0 + 2π (radians)")
+    vectors = {v for nd in el.node_dofs for v in nd}
+    if vectors != {"r", "r_x", "r_y", "r_z"} or el.n_nodes != 4:
+        raise ModelError(f"add_body_shell_cylinder: {el.name} is not a four-node shell with (r, r_x, r_y, r_z)")
+    a, b = length / nx, radius * (th[1] - th[0]) / ny
+    ids = np.empty((ny + 1, nx + 1), np.int64)
+    for j in range(ny + 1):
+        t = th[0] + (th[1] - th[0]) * j / ny
+        c, s = np.cos(t), np.sin(t)
+        for i in range(nx + 1):
+            ids[j, i] = model.add_node(r=(i * a, radius * s, radius * c), r_x=(1.0, 0.0, 0.0), r_y=(0.0, c, -s),
+                                       r_z=(0.0, s, c))
+    corners = [(int(round(p[0])), int(round(p[1]))) for p in el.node_reference]
+    conn = [[ids[j + dj, i + di] for di, dj in corners] for j in range(ny) for i in range(nx)]
+    return PlateGrid(ids, model.add_elements(el, conn, a=a, b=b, h=h, **section), model)
