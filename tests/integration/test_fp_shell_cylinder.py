@@ -1,10 +1,10 @@
 """Shells on a curved reference: the cylindrical patch of add_body_shell_cylinder (director along the normal) and
 the Scordelis–Lo roof.
 
-Reference (not from the code's output): the Scordelis–Lo roof (MacNeal & Harder, Finite Elem. Anal. Des. 1 (1985)
-3–20, the shell obstacle course's form: R = 25, L = 50, half-angle 40°, h = 0.25, E = 4.32e8, ν = 0, self-weight
-90 per unit area, rigid diaphragms at the curved ends, the straight edges free): the vertical deflection at the
-midpoint of a free edge is 0.3024. A quarter is modelled with its two symmetry planes. The stress-free curved
+Reference (not from the code's output): the Scordelis–Lo roof (Scordelis & Lo 1964, in the shell obstacle course
+of Belytschko et al., CMAME 51 (1985) 221): R = 25, L = 50, half-angle 40°, h = 0.25, E = 4.32e8, ν = 0,
+self-weight 90 per unit area, rigid diaphragms at the curved ends, the straight edges free; the vertical
+deflection at the midpoint of a free edge is 0.3024 (MacNeal & Harder 1985 give 0.3086 from deep-shell theory). A quarter is modelled with its two symmetry planes. The stress-free curved
 reference is e0 = e(q0), the only reference the EAS/ANS shells have (O(h/R) = 1 % strain error off the
 mid-surface)."""
 from __future__ import annotations

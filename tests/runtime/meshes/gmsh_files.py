@@ -1,6 +1,6 @@
 """Small Gmsh meshes for the tests, written as MSH 2.2 ASCII by hand (the format Gmsh itself writes with
 ``-format msh22``), so the tests need neither Gmsh nor its Python API. ``python gmsh_files.py`` writes the
-shipped files in data/; tests/runtime/meshes/test_gmsh.py checks that they are what this script writes.
+shipped files in data/ (and docs/examples/square_plate_8x8.msh); tests/runtime/meshes/test_gmsh.py checks that they are what this script writes.
 
 Each writer takes points, cells (Gmsh element type, physical tag, point ids) and physical names. The node
 numbering and the quads' starting corners are scrambled on purpose: the reader must not depend on them.
@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 DATA = Path(__file__).parent / "data"
+DOCS = Path(__file__).resolve().parents[3] / "docs" / "examples"
 LINE, TRIANGLE, QUAD, LINE3, POINT, QUAD8 = 1, 2, 3, 8, 15, 16
 
 
@@ -93,6 +94,7 @@ SHIPPED = {
     "beam_line_8.msh": lambda: beam(8, (0.0, 0.0, 0.0), (2.0, 0.0, 0.0), split=5),
     "beam_line_2d_8.msh": lambda: beam(8, (0.0, 0.0), (1.0, 0.0)),
     "triangles_4x4.msh": lambda: triangles(4, 4, 1.0, 1.0),
+    DOCS / "square_plate_8x8.msh": lambda: plate(8, 8, 1.0, 1.0, seed=3),  # docs/gmsh.md
 }
 
 if __name__ == "__main__":
