@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
@@ -103,7 +104,10 @@ def read_gmsh(path) -> GmshFile:
         raise ModelError(f"Gmsh mesh {str(path)!r} is not a file")
     said = io.StringIO()
     try:  # meshio prints "Error: …" and calls sys.exit on some files it cannot parse: neither may reach the user
-        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said), warnings.catch_warnings():
+            # numpy's cast and overflow warnings inside meshio mean a damaged number (a NaN node tag became an
+            # arbitrary integer): an error, not a mesh built on it
+            warnings.simplefilter("error", RuntimeWarning)
             m = meshio.read(str(p), file_format="gmsh")
     except (Exception, SystemExit) as exc:  # noqa: BLE001 — meshio raises many kinds (ReadError, KeyError, …)
         why = " ".join(said.getvalue().split()) if isinstance(exc, SystemExit) else f"{type(exc).__name__}: {exc}"
@@ -112,6 +116,9 @@ def read_gmsh(path) -> GmshFile:
     pts = np.asarray(m.points, float)
     if pts.ndim != 2 or pts.shape[0] == 0 or not np.all(np.isfinite(pts)):
         raise ModelError(f"{path}: the mesh has no points, or non-finite coordinates")
+    if np.max(np.abs(pts)) > 1e100:  # their squares (lengths, areas) would overflow
+        raise ModelError(f"{path}: a coordinate is {float(np.max(np.abs(pts))):.3g}; coordinates beyond 1e100 are "
+                         "refused (the file is damaged, or rescale its units)")
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
     phys = m.cell_data.get("gmsh:physical")
@@ -235,7 +242,13 @@ def _surface(model: Model, el, f: GmshFile, section: dict) -> GmshSurface:
     origin, size = _plane(f.path, pts)
     P = f.points[quads]  # (n_el, 4, 3)
     wind = np.cross(P[:, 1] - P[:, 0], P[:, 3] - P[:, 0]) + np.cross(P[:, 3] - P[:, 2], P[:, 1] - P[:, 2])
-    n = wind[0] / np.linalg.norm(wind[0])
+    area = np.linalg.norm(wind, axis=1)
+    flat = np.flatnonzero(area <= 1e-12 * size**2)
+    if len(flat):
+        k = int(flat[0])
+        raise ModelError(f"{f.path}: quad {k} (points {quads[k].tolist()}) has zero area: its corners coincide or are "
+                         "collinear")
+    n = wind[0] / area[0]
     left = np.flatnonzero(wind @ n <= 0)
     if len(left):
         k = int(left[0])
@@ -243,6 +256,8 @@ def _surface(model: Model, el, f: GmshFile, section: dict) -> GmshSurface:
                          f"first (first: cell {k}, points {quads[k].tolist()}): a left-handed quad; orient the surface "
                          "consistently in Gmsh (ReverseMesh, or Geometry.OrientedPhysicals)")
     sides = [P[0, 1] - P[0, 0], P[0, 3] - P[0, 0]]
+    if min(np.linalg.norm(d) for d in sides) <= 1e-12 * size:
+        raise ModelError(f"{f.path}: quad 0 (points {quads[0].tolist()}) has a side of zero length")
     e1 = max(sides, key=lambda d: abs(d[0]) / np.linalg.norm(d))
     e1 = e1 / np.linalg.norm(e1)
     if e1[0] < -1e-12 or (abs(e1[0]) <= 1e-12 and e1[1] < 0):

@@ -115,8 +115,8 @@ def solve_continuation(system, *, arc_length: float | None = None, first_step: f
             dl = settings.positive(arc_length, "arc_length")
         dl_min = settings.positive(min_arc, "min_arc") if min_arc is not None else dl * 1e-6
         dl_max = settings.positive(max_arc, "max_arc") if max_arc is not None else dl * 1e3
-        out = ContinuationResult(np.array([lam]), eng.full(x)[None, :].copy(), [0], [0.0], False,
-                                 [eng.multipliers(x)])
+        lams, states = [lam], [eng.full(x).copy()]  # stacked into the result once (np.vstack per step is O(steps²))
+        out = ContinuationResult(np.array(lams), np.array(states), [0], [0.0], False, [eng.multipliers(x)])
         prev = None  # the last step's increment (Δx, Δλ)
         steps = 0
         while steps < max_steps:
@@ -125,6 +125,7 @@ def solve_continuation(system, *, arc_length: float | None = None, first_step: f
             if step is None:
                 dl /= 2
                 if dl < dl_min:
+                    out.load_factors, out.states = np.array(lams), np.array(states)
                     raise ConvergenceError(
                         f"arc-length step failed at λ = {lam:.6g} with the arc length down to {dl:.3g} (min_arc "
                         f"{dl_min:.3g}); the path so far is in .state (a bifurcation, or a tighter tolerance than the "
@@ -136,15 +137,16 @@ def solve_continuation(system, *, arc_length: float | None = None, first_step: f
             prev = (x_new - x, lam_new - lam)
             x, lam = x_new, lam_new
             steps += 1
-            out.load_factors = np.append(out.load_factors, lam)
-            out.states = np.vstack([out.states, eng.full(x)[None, :]])
+            lams.append(lam)
+            states.append(eng.full(x).copy())
             out.iterations.append(its)
             out.arc_lengths.append(dl)
             out.multipliers.append(eng.multipliers(x))
-            if lam >= lam_max or (until is not None and until(out.states[-1], lam)):
+            if lam >= lam_max or (until is not None and until(states[-1], lam)):
                 out.finished = True
                 break
             dl = min(dl_max, dl * min(2.0, max(0.5, math.sqrt(target / max(its, 1)))))
+    out.load_factors, out.states = np.array(lams), np.array(states)
     return out
 
 
