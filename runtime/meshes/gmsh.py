@@ -183,11 +183,14 @@ class GmshSurface(Mesh):
         return tuple(n for n, (d, _) in self.file.groups.items() if d in (0, 1))
 
     def _boundary(self, name: str) -> list[int]:
-        return [int(self.nodes[self.point_of[k]]) for k in self.file.group_points(name)]
+        nodes = [int(self.nodes[self.point_of[k]]) for k in self.file.group_points(name) if k in self.point_of]
+        if not nodes:
+            raise ModelError(f"the physical group {name!r} of {self.file.path} has no point on the mesh's quads")
+        return nodes
 
     def node_set(self, name: str) -> list[int]:
         if name in self.file.groups and name not in self.__dict__.get("_named", {}):
-            return [int(self.nodes[self.point_of[k]]) for k in self.file.group_points(name) if k in self.point_of]
+            return self._boundary(name)
         return super().node_set(name)
 
     def edges(self, name: str) -> list[tuple[int, int]]:
@@ -334,7 +337,10 @@ class GmshBeam(BeamMesh):
 
     def _boundary(self, name: str) -> list[int]:
         if name in self.file.groups:
-            return [self.node_of[k] for k in self.file.group_points(name) if k in self.node_of]
+            nodes = [self.node_of[k] for k in self.file.group_points(name) if k in self.node_of]
+            if not nodes:
+                raise ModelError(f"the physical group {name!r} of {self.file.path} has no point on the beam's cells")
+            return nodes
         return super()._boundary(name)
 
     def node_set(self, name: str) -> list[int]:

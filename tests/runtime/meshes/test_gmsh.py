@@ -227,3 +227,12 @@ def test_a_beam_corner_or_branch_is_refused(tmp_path):
 
 def test_add_mesh_is_public():
     assert ancfgen.add_mesh is add_mesh and ancfgen.read_gmsh is read_gmsh
+
+
+def test_a_physical_point_off_the_mesh_is_named_as_such(tmp_path):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [5, 5, 0]], float)
+    f = _write(tmp_path, G.msh22(pts, [(G.QUAD, 1, [0, 1, 2, 3]), (G.POINT, 2, [4])], {"s": (2, 1), "far": (0, 2)}))
+    m = Model(3)
+    mesh = add_mesh(m, "fp_shell_48_ans_eas", f, **SHELL)
+    with pytest.raises(ModelError, match="'far'.*no point on the mesh"):
+        clamp(m, mesh, "far")
