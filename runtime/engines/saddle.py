@@ -25,7 +25,7 @@ DENSE, LAPACK_DENSE, LAPACK_BAND = 0, 1, 2
 PIVOT_TOL = 1e-13  # |U_jj| ≤ PIVOT_TOL · max |U_jj|: singular (the Python path's test)
 # stored entries of the band (ldab·N) against N² above which the dense LU is used instead
 BAND_FRACTION = 0.5
-SMALL = 40  # unknowns up to which the fast path's matrix is dense without looking for a band
+SMALL = 64  # unknowns up to which the fast path's matrix is dense without looking for a band
 
 
 def lapack_addresses() -> dict[str, int]:
@@ -112,20 +112,39 @@ class NativeSaddle:
             ck.phi = self._p(self._arr(np.zeros((kd.n, c.n_eq))))
             ck.J = self._p(self._arr(np.zeros((kd.n, c.n_eq, c.n_w))))
             ck.H = self._p(self._arr(np.zeros((kd.n, c.n_w, c.n_w))))
-        Mc = eng.Mf.tocoo()
-        self.M = (Mc.row.astype(np.int64), Mc.col.astype(np.int64), Mc.data.astype(float))
+        Mr, Mcol, Mv = s.M_free_triplets
+        self.M = (self._arr(Mr, np.int64), self._arr(Mcol, np.int64), self._arr(Mv))
         self.q = self._arr(s.full(np.zeros(nx)))  # the fixed coordinates keep their values
         self.y = self._arr(np.zeros(N))
         self.out = self._arr(np.zeros(N))
         self.py, self.pout = self._p(self.y), self._p(self.out)
-        self.mbar = float(np.abs(eng.Mf.diagonal()).mean()) if nx else 1.0
+        diag = np.zeros(nx)
+        np.add.at(diag, Mr[Mr == Mcol], np.abs(Mv[Mr == Mcol]))
+        self.mbar = float(diag.mean()) if nx else 1.0  # = mean |diag M_f|
         self._Qg = self._arr(s.Q_gravity)
+        self._tq, self.torque_amp = self._torques(mb, s)
         self._eng = eng
         self._dense = self._fast = self.A = None
         # the fast path's state buffers: x, v, a, f, F_n, F_n+1 (unknowns [x; λ])
         self.state = [self._arr(np.zeros(N)) for _ in range(6)]
         self.pstate = [self._p(b) for b in self.state]
         self.stats = self.ffi.new("int64_t[2]")
+
+    def _torques(self, mb, s):
+        """The C table of the torques on rigid bodies (None without torques) and their amplitudes."""
+        idx, tau, fixed = mb.torque_table()
+        if not idx.shape[0]:
+            return None, None
+        T = self.ffi.new("SaddleTorques *")
+        T.n, T.m = idx.shape[0], mb.m
+        T.idx = self._p(self._arr(idx, np.int64), "int64_t")
+        T.red = self._p(self._arr(s.reduced[idx], np.int64), "int64_t")
+        T.tau = self._p(self._arr(tau))
+        T.body_fixed = self._p(self._arr(fixed, np.int32), "int32_t")
+        amp = self._arr(np.zeros(idx.shape[0]))
+        T.amp = self._p(amp)
+        self._keep.append(T)
+        return T, amp
 
     # ------------------------------------------------------------------ helpers
     def _arr(self, a, dtype=np.float64) -> np.ndarray:
@@ -169,8 +188,9 @@ class NativeSaddle:
             C.getrf, C.getrs, C.gbtrf, C.gbtrs = adr["dgetrf"], adr["dgetrs"], adr["dgbtrf"], adr["dgbtrs"]
         C.mbar, C.pivot_tol, C.fact_valid = self.mbar, PIVOT_TOL, 0
         C.Qg = self._p(self._Qg)
-        for w in ("w1", "w2", "w3", "w4", "w5", "w6", "w7"):
-            setattr(C, w, self._p(self._arr(np.zeros(max(N, 1)))))
+        C.tq = self.ffi.NULL if storage == DENSE or self._tq is None else self._tq  # the dense path adds its own
+        for w in ("w1", "w2", "w3", "w4", "w5", "w6", "w7"):  # w5 also holds v over all n coordinates
+            setattr(C, w, self._p(self._arr(np.zeros(max(N, self.q.size, 1)))))
         return C
 
     # ------------------------------------------------------------------ the Python path
@@ -182,6 +202,14 @@ class NativeSaddle:
             self._dense = self._context(DENSE, np.arange(self.N, dtype=np.int32), 0, self.A)
         return self._dense
 
+    @property
+    def plain(self):
+        """A context for what needs no matrix (energies, Φ_t): dense layout, no matrix buffer."""
+        if getattr(self, "_plain", None) is None:
+            self._plain = self._context(DENSE, np.arange(self.N, dtype=np.int32), 0, self._arr(np.zeros(1)))
+            self._plain.size = 0  # no matrix: a tangent call would write nothing
+        return self._plain
+
     def forces(self, x: np.ndarray, tangent: bool, c_f: float, c_m: float, scale: float) -> np.ndarray:
         """[f + Φ_qᵀλ; Φ] at y = x, and with ``tangent`` the row-major matrix in ``self.A``."""
         self.y[:] = x
@@ -190,39 +218,51 @@ class NativeSaddle:
 
     def strain_energy(self, x: np.ndarray) -> float:
         self.y[:] = x
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        return float(self.lib.saddle_strain_energy(ctx if ctx is not None else self.fast, self.py))
+        return float(self.lib.saddle_strain_energy(self.plain, self.py))
 
     def phi_t(self, x: np.ndarray, dt: float) -> np.ndarray:
         """Φ_t at y = x with the driven parameters at t ± dt (Multibody.set_time_pm)."""
         self.y[:] = x
         out = np.zeros(self.N - self.nx)
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        self.lib.saddle_phi_t(ctx if ctx is not None else self.fast, self.py, 0.5 / dt,
+        self.lib.saddle_phi_t(self.plain, self.py, 0.5 / dt,
                               self.ffi.from_buffer("double[]", out))
         return out
 
     def kinetic_energy(self, v: np.ndarray) -> float:
         self.state[1][:] = v
-        ctx = self._fast if self._fast is not None or self.N > self.DENSE_MAX else self.dense
-        return float(self.lib.saddle_kinetic_energy(ctx if ctx is not None else self.fast, self.pstate[1]))
+        return float(self.lib.saddle_kinetic_energy(self.plain, self.pstate[1]))
 
     def drop_factors(self) -> None:
         if self._fast is not None:
             self._fast.fact_valid = 0
 
     # ------------------------------------------------------------------ the fast path
+    def fast_ok(self) -> bool:
+        """Whether the C loop's storage suits the system: dense up to DENSE_MAX unknowns, else a
+        narrow band (a wide pattern of many unknowns runs the shared loop with SuperLU instead)."""
+        return self.N <= self.DENSE_MAX or self._layout()[0] == LAPACK_BAND
+
+    def _layout(self) -> tuple[int, np.ndarray, int]:
+        """(storage, permutation, bandwidth) of the fast path's matrix, decided once: band storage
+        after RCM when the band is narrow, else dense; small systems dense without an ordering (its
+        cost is below a band's set-up)."""
+        if getattr(self, "_lay", None) is None:
+            N = self.N
+            perm, kl = self.ordering() if N > SMALL else (np.arange(N, dtype=np.int32), N)
+            if (3 * kl + 1) * N <= BAND_FRACTION * N * N:
+                self._lay = (LAPACK_BAND, perm, kl)
+            else:
+                self._lay = (LAPACK_DENSE, np.arange(N, dtype=np.int32), 0)
+        return self._lay
+
     @property
     def fast(self):
-        """The context of ``saddle_step``: band storage after RCM when the band is narrow, else dense."""
+        """The context of ``saddle_step`` (storage from ``_layout``)."""
         if self._fast is None:
-            N = self.N
-            # small systems: the dense LU without an ordering (its cost is below a band's set-up)
-            perm, kl = self.ordering() if N > SMALL else (np.arange(N, dtype=np.int32), N)
-            band = (3 * kl + 1) * N <= BAND_FRACTION * N * N
-            self._fast = self._context(LAPACK_BAND if band else LAPACK_DENSE,
-                                       perm if band else np.arange(N, dtype=np.int32), kl if band else 0, None)
-            log.debug("multiplier engine: %s storage, N = %d, bandwidth %d", "band" if band else "dense", N, kl)
+            storage, perm, kl = self._layout()
+            self._fast = self._context(storage, perm, kl, None)
+            log.debug("multiplier engine: %s storage, N = %d, bandwidth %d",
+                      "band" if storage == LAPACK_BAND else "dense", self.N, kl)
         return self._fast
 
     def pattern(self) -> sps.coo_matrix:
@@ -294,7 +334,7 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
     out_idx = np.asarray(outputs, np.int64)
     p_idx = nat.ffi.from_buffer("int64_t[]", out_idx) if out_idx.size else nat.ffi.NULL
     driven = any(kd.driven for kd in mb.kinds)
-    dead_in_time = any(ld.torque is None for ld in mb.loads)
+    dead_in_time = any(ld.torque is None and ld.terms for ld in mb.loads)
     rows = _Rows(nat, out_idx.size, N - nx, s.n)
     lam_all, q_all, power, viol = [], [], [], 0.0
 
@@ -323,6 +363,8 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
             progress(float(rows.t[k - 1]))
         rows.used = 0
 
+    if nat.torque_amp is not None:
+        mb.torque_amplitudes(nat.torque_amp)
     save(0.0)
     t, step_no, iters, facts, reductions, failed = 0.0, 0, 0, 0, 0, 0
     hh, t_stop = h, t_end - 1e-12 * t_end
@@ -330,6 +372,8 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
     while t < t_stop:
         hs = min(hh, t_end - t)
         eng.at_time(t + hs)  # the drivers at t_{n+1}, written into the kernels' parameters
+        if nat.torque_amp is not None:
+            mb.torque_amplitudes(nat.torque_amp)
         if dead_in_time:
             F1[:] = eng.external()
         stats[0] = stats[1] = 0
