@@ -244,7 +244,7 @@ def svk_energy(dim: int = 3, E: sp.Symbol | None = None, nu: sp.Symbol | None = 
         desc += "; strain measured from the curved reference (F J0⁻¹, in its local frame: D̂(e0) = det U TᵀDT)"
     return ContinuumEnergy(
         name=f"svk{dim}d" + ("_plane_stress" if dim == 2 else "") + suffix,
-        description=desc, m=m, terms=terms, material=[E, nu], density=rho, linear_stiffness={},
+        description=desc, m=m, terms=terms, material=[E, nu], density=rho, linear_stiffness={}, damping=True,
         notes="Strains relative to the stress-free reference (e − e0; e0 = 0 for the straight reference body). "
               "rho is the mass per unit volume; the distributed load is per unit volume (gravity p = rho g).",
         plane="stress" if dim == 2 else "", poisson=poisson, shear_factor=k, shear_order=shear_order)
@@ -450,7 +450,7 @@ def neo_hookean_energy(E: sp.Symbol | None = None, nu: sp.Symbol | None = None, 
         name="neo_hookean3d",
         description="compressible neo-Hookean continuum: W = μ/2 (I1 − 3) − μ ln J + λ/2 (ln J)², F = [r_x, r_y, r_z], "
                     "I1 = tr(FᵀF), J = det F (λ, μ from E, ν)",
-        m=3, terms=[term], material=[E, nu], density=rho, linear_stiffness={},
+        m=3, terms=[term], material=[E, nu], density=rho, linear_stiffness={}, damping=True,
         notes="Stress-free at the straight reference body (W does not use e0). rho is the mass per unit volume; the "
               "distributed load is per unit volume (gravity p = rho g). The measures are the Green–Lagrange strains.")
 

@@ -79,6 +79,11 @@ class Derivation:
     terms: list[DerivedTerm] = field(default_factory=list)
 
     @property
+    def damping(self) -> bool:
+        """Whether the element has the Kelvin–Voigt damping kernels (EnergyModel.damping)."""
+        return bool(self.element.spec.energy.damping)
+
+    @property
     def spec(self):
         return self.element.spec
 
@@ -243,6 +248,43 @@ def _stress_block(term: EnergyTerm, u: sp.Matrix, gradient: sp.Matrix, m: int) -
     return [Assign([f"sig[{k}]" for k in range(n)], [S[a, b] for a, b in pairs])]
 
 
+def rate_symbols(u: sp.Matrix) -> sp.Matrix:
+    """The rates u̇ = (B ⊗ I) v of the local quantities, named v_<name> in C (v_rx0, …)."""
+    return sp.Matrix([sp.Symbol(f"v_{s.name}", real=True) for s in u])
+
+
+def damping_blocks(term: EnergyTerm, u: sp.Matrix, D: sp.Matrix) -> dict[str, list]:
+    """Kelvin–Voigt damping of one term, per unit α (the kernel multiplies by the term's α):
+    Ψ = ½ ėᵀ D ė with ė = (∂e/∂u) u̇ (e: the term's ``rate_measures``, else its measures; D its stiffness —
+    for a magnitude term D = k I on the rate vector), the local damping force d = ∂Ψ/∂u̇ = (∂e/∂u)ᵀ D ė and
+    its exact Jacobians ∂d/∂u̇ = (∂e/∂u)ᵀ D (∂e/∂u) (symmetric) and ∂d/∂u (not symmetric: ė depends on u).
+    The chain rule to q, v is the force kernel's: D_q = Σ wJ α Bᵀ d, ∂D/∂q = Σ wJ α Bᵀ (∂d/∂u) B, …"""
+    if term.tying:
+        raise ValueError(f"energy term {term.name}: Kelvin–Voigt damping of tied quantities is not derived")
+    if term.kind == "magnitude":
+        if not term.rate_measures:
+            raise ValueError(f"energy term {term.name}: a magnitude term needs rate_measures for damping")
+        e = sp.Matrix(term.rate_measures)
+        D = D[0, 0] * sp.eye(e.rows)
+    else:
+        e = sp.Matrix(term.rate_measures or term.measures)
+    ud = rate_symbols(u)
+    J = e.jacobian(u)
+    edot = J * ud
+    Dedot = D * edot
+    psi = (edot.T * Dedot)[0, 0] / 2
+    d = J.T * Dedot
+    Hv = J.T * D * J
+    Hq = d.jacobian(u)
+    nu = u.rows
+    up = _upper(nu)
+    g = [f"g[{i}]" for i in range(nu)]
+    return {"damping": [Assign(["Pqp"] + g, [psi] + list(d))],
+            "damping_jacobian": [Assign(g + [f"Hv[{i}][{j}]" for i, j in up]
+                                        + [f"Hq[{i}][{j}]" for i in range(nu) for j in range(nu)],
+                                        list(d) + [Hv[i, j] for i, j in up] + list(Hq))]}
+
+
 def point_tables(proto, term: EnergyTerm, ref: tuple) -> Assign:
     """Bp[d][i] = D^d s_i at the reference point ``ref`` (symbols ξ0, ξ1, …) for the stress kernel, as
     the shape kernel evaluates s_i there (a composite domain: a Piecewise over its pieces)."""
@@ -316,6 +358,11 @@ def derive(element: AncfElement) -> Derivation:
         derive_term = {"magnitude": _derive_magnitude, "density": _derive_density}.get(term.kind, _derive_quadratic)
         blocks, W, g, H = derive_term(term, u, e0)
         curved = reference_stiffness(term, e0) if term.kind == "quadratic" else None
+        if energy.damping:  # D̂(e0) of a curved reference first, as in the force kernels
+            blocks.update(damping_blocks(term, u, curved[0] if curved else term.stiffness))
+            if curved:
+                for kind in ("damping", "damping_jacobian"):
+                    blocks[kind].insert(0, Assign([x.name for x in curved[1]], list(curved[1].values())))
         # the stress kernel (any material point): D^d s there, and the conjugate stresses
         blocks["point"] = [point_tables(proto, term, ref)]
         blocks["stress"] = _stress_block(term, u, g, energy.m)

@@ -65,11 +65,20 @@ def signatures(cname: str) -> dict[str, str]:
         "load": f"int n, {r} par, {r} p, {w} Q",
         "shape": f"int npts, {r} xi, {r} pe, {w} s",
         "stress": f"int n, int npts, {r} xi, {r} q, {r} q0, {r} par, {w} out",
+        "damping": f"int n, {r} q, {r} v, {r} e0, {r} par, {r} alpha, {w} D, {w} P",
+        "damping_jacobian": f"int n, {r} q, {r} v, {r} e0, {r} par, {r} alpha, {w} D, {w} Dq, {w} Dv",
     }
 
 
 KERNEL_FUNCS = {"energy": "energy", "force": "force", "jacobian": "force_jacobian", "measures": "measures",
-                "mass": "mass", "load": "distributed_load", "shape": "shape", "stress": "stress"}
+                "mass": "mass", "load": "distributed_load", "shape": "shape", "stress": "stress",
+                "damping": "damping", "damping_jacobian": "damping_jacobian"}
+DAMPING_KINDS = ("damping", "damping_jacobian")  # only elements whose energy has Kelvin–Voigt damping
+
+
+def kernel_kinds(deriv: Derivation) -> list[str]:
+    """The kernels this element has (KERNEL_FUNCS, without the damping ones unless its energy is damped)."""
+    return [k for k in KERNEL_FUNCS if k not in DAMPING_KINDS or deriv.damping]
 
 
 def _block_ctx(blocks, subs) -> list[dict]:
@@ -171,6 +180,10 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
         # the stress kernel's scope of the current state evaluates the measures and (a density term) the stresses
         used_stress = _free_names(ot.kernels["measures"]) | _free_names(ot.kernels["stress"])
         unused["stress"] = [nm for nm in local_names if nm not in used_stress]
+        rate_names = [f"v_{nm}" for nm in local_names]
+        for kind in DAMPING_KINDS if deriv.damping else ():
+            used = _free_names(ot.kernels[kind])
+            unused[kind] = [nm for nm in local_names + rate_names + e0_names if nm not in used]
         terms_ctx.append({
             "name": t.term.name, "kind": t.term.kind, "order": t.order, "nqp": len(t.quadrature),
             "nd": len(t.term.derivatives), "nu": t.nu, "nmeas": t.nmeas, "offset": offset,
@@ -182,7 +195,9 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
                        f"{', '.join(t.term.measure_names)})" if t.term.kind == "density" else
                        f"W = ½ (e − e0)ᵀ D (e − e0), e = ({', '.join(t.term.measure_names)})"
                        + (" with e = √(κ²)" if t.term.kind == "magnitude" else "")),
-            "blocks": {kind: _block_ctx(ot.kernels[kind], subs) for kind in KERNEL_KINDS + ("point", "stress")},
+            "blocks": {kind: _block_ctx(ot.kernels[kind], subs) for kind in KERNEL_KINDS + ("point", "stress")
+                       + (DAMPING_KINDS if deriv.damping else ())},
+            "rate_names": rate_names, "index": len(terms_ctx),
             "stress_offset": stress_offset, "strain_names": t.strain_names, "stress_names": t.stress_names,
         })
         offset += len(t.quadrature) * t.nmeas
@@ -234,7 +249,8 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
                shape_params=names_in(shape_exprs),
                sig_energy=sigs["energy"], sig_force=sigs["force"], sig_jacobian=sigs["jacobian"],
                sig_measures=sigs["measures"], sig_mass=sigs["mass"], sig_load=sigs["load"], sig_shape=sigs["shape"], sig_stress=sigs["stress"],
-               kernels=[{"cname": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in KERNEL_FUNCS])
+               damping=deriv.damping, sig_damping=sigs["damping"], sig_damping_jacobian=sigs["damping_jacobian"],
+               kernels=[{"cname": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in kernel_kinds(deriv)])
     env = _environment()
     c_src = env.get_template("element.c.j2").render(**ctx)
     header = env.get_template("element.h.j2").render(**ctx)
@@ -253,6 +269,12 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
         ops["stress"]["before_cse"] += bp + bs
         ops["stress"]["after_cse"] += ap + as_
         ops["stress"]["per_term"][ot.name] = {"before_cse": bp + bs, "after_cse": ap + as_}
+        for kind in DAMPING_KINDS if deriv.damping else ():
+            b, a = ot.ops(kind)
+            ops.setdefault(kind, {"before_cse": 0, "after_cse": 0, "per_term": {}})
+            ops[kind]["before_cse"] += b
+            ops[kind]["after_cse"] += a
+            ops[kind]["per_term"][ot.name] = {"before_cse": b, "after_cse": a}
     shapes = {
         "q": ["n", el.ndof], "e0": ["n", deriv.n_measures], "par": ["n", len(params)], "W": ["n"],
         "f": ["n", el.ndof], "K": ["n", el.ndof, el.ndof], "meas": ["n", deriv.n_measures],
@@ -279,7 +301,7 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
                    "measures": t.term.measure_names, "locals": tc["local_names"]}
                   for tc, t in zip(terms_ctx, deriv.terms)],
         "n_measures": deriv.n_measures,
-        "kernels": {k: {"symbol": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in KERNEL_FUNCS},
+        "kernels": {k: {"symbol": f"{cname}_{KERNEL_FUNCS[k]}", "signature": sigs[k]} for k in kernel_kinds(deriv)},
         "shapes": shapes,
         "op_counts": ops,
         # the stress kernel's output per point (out[el][point][k]): per term its strains e − e0 (a density
@@ -289,6 +311,11 @@ def render(deriv: Derivation, optimized: list[OptimizedTerm], source: str, cse: 
                               "stresses": tc["stress_names"], "section_points": t.term.section_points}
                              for tc, t in zip(terms_ctx, deriv.terms)]},
     }
+    if deriv.damping:  # the Kelvin–Voigt kernels: α per element and term (a time), Ψ = Σ_t α_t ∫ ½ ėᵀ D_t ė
+        manifest["damping"] = {"law": "kelvin-voigt", "terms": [t.term.name for t in deriv.terms],
+                               "rates": [("rate_measures" if t.term.rate_measures else "measures") for t in deriv.terms]}
+        manifest["shapes"].update({"v": ["n", el.ndof], "alpha": ["n", len(deriv.terms)], "D": ["n", el.ndof],
+                                   "P": ["n"], "Dq": ["n", el.ndof, el.ndof], "Dv": ["n", el.ndof, el.ndof]})
     if cse != "sympy":  # recorded only when not the default, so default output stays as it was
         manifest["cse_backend"] = cse
     # Domains other than the interval and the rectangle (whose layouts the runtime knows) record the

@@ -104,6 +104,10 @@ class EnergyTerm:
     # Tying points of the tied local quantities (keys made by ``tied``): label → reference coordinates in
     # [0, 1] (the domain's ``to_material`` maps them); None: every quantity is taken at the quadrature point.
     tying: dict[str, tuple] | None = None
+    # Kelvin–Voigt damping (EnergyModel.damping): the measures whose rates enter the dissipation potential
+    # ½ α ėᵀ D ė when they are not ``measures`` — a magnitude term's smooth vector whose norm is its measure
+    # (the spatial curvature vector r'×r''/|r'|^k, as Exudyn's ANCFCable), with D = k I; None: ``measures``.
+    rate_measures: list[sp.Expr] | None = None
 
     def local_vector(self, m: int) -> sp.Matrix:
         return sp.Matrix.vstack(*[local_symbols(d, m) for d in self.derivatives])
@@ -125,6 +129,9 @@ class EnergyModel:
     linear_stiffness: dict[str, tuple[sp.Expr, list[list[tuple[int, tuple[int, ...]]]], sp.Matrix]]
     # FEM K = factor ∫ (Bs)ᵀ C (Bs): name → (factor, rows of Σ coef·D^order, C)
     notes: str = ""
+    # Kelvin–Voigt material damping: the generator also emits the damping force of the dissipation potential
+    # Ψ = Σ_t α_t ∫ ½ ėᵀ D_t ė and its Jacobians (derive.py ``damping_blocks``); False: no damping kernels.
+    damping: bool = False
 
     def canonical(self) -> str:
         parts = [f"energy {self.name} m={self.m}"]
@@ -135,6 +142,9 @@ class EnergyModel:
                 parts.append(f"tying {t.name} " + ", ".join(f"{k}={tuple(str(c) for c in v)}"
                                                            for k, v in sorted(t.tying.items())))
         parts.append(f"material {[str(s) for s in self.material]} density {self.density}")
+        if self.damping:  # only elements with damping kernels: the others' spec text is unchanged
+            parts.append("damping kelvin-voigt " + "; ".join(f"{t.name}: {[sp.srepr(e) for e in t.rate_measures]}"
+                                                             for t in self.terms if t.rate_measures))
         return "\n".join(parts)
 
 
@@ -197,13 +207,14 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
         kappa2 = _dot(c, c) / _dot(rp, rp) ** 3
         bending = EnergyTerm("bending", [(1,), (2,)], [kappa2], ["κ²"], sp.Matrix([[EI]]), "magnitude", bending_order,
                              {"measure": r"\kappa^2 = \frac{|\mathbf r'\times\mathbf r''|^2}{|\mathbf r'|^6}",
-                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"})
+                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"},
+                             rate_measures=list(c / _dot(rp, rp) ** sp.Rational(3, 2)))
     if strain == "stretch":
         return EnergyModel(
             name=f"beam{m}d_stretch_curvature",
             description=("planar beam: axial strain ε = |r'| − 1, signed curvature κ = e3·(r'×r'')/|r'|³" if m == 2 else
                          "spatial cable: axial strain ε = |r'| − 1, curvature κ = |r'×r''|/|r'|³ (no torsion)"),
-            m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI),
+            m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI), damping=True,
             notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.")
     return EnergyModel(
         name=f"beam{m}d_green_curvature",
@@ -212,6 +223,7 @@ def beam_energy(m: int, EA: sp.Symbol | None = None, EI: sp.Symbol | None = None
                      "spatial cable: Green axial strain ε = ½(r'·r' − 1), curvature κ = |r'×r''|/|r'|³ (no torsion)"),
         m=m, terms=[axial, bending], material=[EA, EI], density=rhoA,
         linear_stiffness={"K_FEM": (EI, [[(1, (2,))]], sp.Matrix([[1]])), "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))},
+        damping=True,
         notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.",
     )
 
@@ -234,13 +246,14 @@ def _beam_energy_material(m: int, EA, EI, rhoA, rp: sp.Matrix, rpp: sp.Matrix, a
         kappa2 = _dot(c, c) / _dot(rp, rp) ** 2
         bending = EnergyTerm("bending", [(1,), (2,)], [kappa2], ["κ²"], sp.Matrix([[EI]]), "magnitude", bending_order,
                              {"measure": r"\kappa^2 = \frac{|\mathbf r'\times\mathbf r''|^2}{|\mathbf r'|^4}",
-                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"})
+                              "W": r"W_\kappa = \tfrac12 EI\,(\kappa-\kappa_0)^2,\quad \kappa=\sqrt{\kappa^2}"},
+                             rate_measures=list(c / _dot(rp, rp)))
     eps_text = "axial strain ε = |r'| − 1" if strain == "stretch" else "Green axial strain ε = ½(r'·r' − 1)"
     return EnergyModel(
         name=f"beam{m}d_{strain}_material",
         description=(f"planar beam: {eps_text}, material curvature κ = e3·(r'×r'')/|r'|² (Gerstmayr–Irschik)" if m == 2 else
                      f"spatial cable: {eps_text}, material curvature κ = |r'×r''|/|r'|² (no torsion)"),
-        m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI),
+        m=m, terms=[axial, bending], material=[EA, EI], density=rhoA, linear_stiffness=_beam_linear(EA, EI), damping=True,
         notes="Strains relative to the stress-free reference (ε − ε0, κ − κ0): curved references are stress-free.",
     )
 
@@ -430,6 +443,7 @@ def shear_beam_energy(m: int = 2, EA: sp.Symbol | None = None, EI: sp.Symbol | N
         m=m, terms=[axial_shear, bending], material=[EA, EI, kGA], density=rhoA,
         linear_stiffness={"K_FEM": (sp.Integer(1), [[(1, D1)], [(1, (1,)), (-1, D0)]], sp.diag(EI, kGA)),
                           "K_axial": (EA, [[(1, (1,))]], sp.Matrix([[1]]))},
+        damping=True,
         notes="Strains relative to the stress-free reference (ε − ε0, γ − γ0, κ − κ0). K_FEM is the Timoshenko "
               "stiffness ∫ EI ψ'² + κGA (w' − ψ)² of the prototype's w and ψ fields; the mass is ρA ∫ N Nᵀ (no "
               "rotary inertia).",

@@ -81,7 +81,7 @@ def optimize(deriv: Derivation, backend: str = "sympy") -> list[OptimizedTerm]:
     with; 'symengine' is faster for large energies (output differs textually, not numerically)."""
     # The stress kernel evaluates the point tables, the measures and the stresses in nested scopes of one
     # function: their temporaries get their own prefixes (tp…, ts…) so that no scope shadows another's.
-    prefix = {"point": "tp", "stress": "ts"}
+    prefix = {"point": "tp", "stress": "ts", "damping": "td", "damping_jacobian": "td"}
     return [OptimizedTerm(t.term.name, {kind: optimize_blocks(bl, prefix.get(kind, "t"), backend)
                                         for kind, bl in t.blocks.items()})
             for t in deriv.terms]

@@ -24,7 +24,7 @@
  * Arrays are row-major and batched over n elements: q[n][12], e0[n][18],
  * par[n][6], f[n][12], K[n][12][12].
  * f = ∂U/∂q is the elastic force (the residual's internal part); K = ∂f/∂q is symmetric.
- * Spec hash: 9c11b135665fb72ed7eeb4e82eea9608ad40e6c31252508fb6ffbb842f07865a
+ * Spec hash: 536dcd5309ab8c6066eadcca2eec5318f9010ac413af847946a9b9b8f9f28e9c
  */
 #include <math.h>
 #include <string.h>
@@ -557,6 +557,276 @@ void fp_beam2d_12_stress(int n, int npts, const double *restrict xi, const doubl
                     o[2] = de2;
                     o[5] = sig[2];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][1]: α_t per element
+ * (elastic), a time. D = ∂Ψ/∂v (the damping force, D[n][12]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void fp_beam2d_12_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 18;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 12;
+        memset(De, 0, sizeof(double) * 12);
+        double Pe = 0.0;
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, 2E_xy); 3-point Gauss–Legendre along the axis × 2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[6][2][6], wJ[6];
+            fp_beam2d_12_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 6; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, ry0, ry1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double ry0 = u[2];
+                const double ry1 = u[3];
+                const double e0_elastic_0 = e0e[0 + p * 3 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 3 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_ry0, v_ry1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_ry0 = uv[2];
+                const double v_ry1 = uv[3];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+
+                double g[4];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1;
+                const double tda1 = P_E/(1.0 - (P_nu*P_nu));
+                const double tda2 = tda0*tda1;
+                const double tda3 = ry0*v_ry0 + ry1*v_ry1;
+                const double tda4 = tda1*tda3;
+                const double tda5 = P_nu*tda4 + tda2;
+                const double tda6 = P_nu*tda2 + tda4;
+                const double tda7 = rx0*v_ry0 + rx1*v_ry1 + ry0*v_rx0 + ry1*v_rx1;
+                const double tda8 = tda1*(0.5 - 0.5*P_nu);
+                const double tda9 = tda7*tda8;
+                const double Pqp = (0.5)*tda0*tda5 + (0.5)*tda3*tda6 + (0.5)*(tda7*tda7)*tda8;
+                g[0] = rx0*tda5 + ry0*tda9;
+                g[1] = rx1*tda5 + ry1*tda9;
+                g[2] = rx0*tda9 + ry0*tda6;
+                g[3] = rx1*tda9 + ry1*tda6;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as fp_beam2d_12_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][12][12], row-major. */
+void fp_beam2d_12_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 18;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 12;
+        double *restrict Dqe = Dq + (long)el * 144;
+        double *restrict Dve = Dv + (long)el * 144;
+        memset(De, 0, sizeof(double) * 12);
+        memset(Dqe, 0, sizeof(double) * 144);
+        memset(Dve, 0, sizeof(double) * 144);
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, 2E_xy); 3-point Gauss–Legendre along the axis × 2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[6][2][6], wJ[6];
+            fp_beam2d_12_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 6; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, ry0, ry1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double ry0 = u[2];
+                const double ry1 = u[3];
+                const double e0_elastic_0 = e0e[0 + p * 3 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 3 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_ry0, v_ry1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_ry0 = uv[2];
+                const double v_ry1 = uv[3];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+
+                double g[4], Hv[4][4], Hq[4][4];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = P_E/(1.0 - (P_nu*P_nu));
+                const double tda3 = tda2*(tda0 + tda1);
+                const double tda4 = ry0*v_ry0;
+                const double tda5 = ry1*v_ry1;
+                const double tda6 = tda2*(tda4 + tda5);
+                const double tda7 = P_nu*tda6 + tda3;
+                const double tda8 = ry0*tda2;
+                const double tda9 = 0.5 - 0.5*P_nu;
+                const double tda10 = rx0*v_ry0;
+                const double tda11 = rx1*v_ry1;
+                const double tda12 = ry0*v_rx0;
+                const double tda13 = ry1*v_rx1;
+                const double tda14 = tda9*(tda10 + tda11 + tda12 + tda13);
+                const double tda15 = tda14*tda2;
+                const double tda16 = P_nu*tda3 + tda6;
+                const double tda17 = rx0*tda2;
+                const double tda18 = (rx0*rx0)*tda2;
+                const double tda19 = (ry0*ry0)*tda2;
+                const double tda20 = rx1*tda17;
+                const double tda21 = ry1*tda8;
+                const double tda22 = ry0*tda17;
+                const double tda23 = ry1*tda17;
+                const double tda24 = rx1*tda8;
+                const double tda25 = (rx1*rx1)*tda2;
+                const double tda26 = (ry1*ry1)*tda2;
+                const double tda27 = rx1*tda2;
+                const double tda28 = ry1*tda27;
+                const double tda29 = tda0*tda2;
+                const double tda30 = tda2*tda4;
+                const double tda31 = tda17*v_rx1;
+                const double tda32 = tda8*v_ry1;
+                const double tda33 = P_nu*tda2;
+                const double tda34 = tda2*tda9;
+                const double tda35 = tda17*v_ry1;
+                const double tda36 = tda8*v_rx1;
+                const double tda37 = tda27*v_rx0;
+                const double tda38 = ry1*tda2;
+                const double tda39 = tda38*v_ry0;
+                const double tda40 = tda1*tda2;
+                const double tda41 = tda2*tda5;
+                const double tda42 = tda27*v_ry0;
+                const double tda43 = tda38*v_rx0;
+                g[0] = rx0*tda7 + tda14*tda8;
+                g[1] = rx1*tda7 + ry1*tda15;
+                g[2] = ry0*tda16 + tda14*tda17;
+                g[3] = rx1*tda15 + ry1*tda16;
+                Hv[0][0] = tda18 + tda19*tda9;
+                Hv[0][1] = tda20 + tda21*tda9;
+                Hv[0][2] = P_nu*tda22 + tda22*tda9;
+                Hv[0][3] = P_nu*tda23 + tda24*tda9;
+                Hv[1][1] = tda25 + tda26*tda9;
+                Hv[1][2] = P_nu*tda24 + tda23*tda9;
+                Hv[1][3] = P_nu*tda28 + tda28*tda9;
+                Hv[2][2] = tda18*tda9 + tda19;
+                Hv[2][3] = tda20*tda9 + tda21;
+                Hv[3][3] = tda25*tda9 + tda26;
+                Hq[0][0] = tda29 + tda30*tda9 + tda7;
+                Hq[0][1] = tda31 + tda32*tda9;
+                Hq[0][2] = tda10*tda33 + tda12*tda34 + tda15;
+                Hq[0][3] = P_nu*tda35 + tda36*tda9;
+                Hq[1][0] = tda37 + tda39*tda9;
+                Hq[1][1] = tda40 + tda41*tda9 + tda7;
+                Hq[1][2] = P_nu*tda42 + tda43*tda9;
+                Hq[1][3] = tda11*tda33 + tda13*tda34 + tda15;
+                Hq[2][0] = tda10*tda34 + tda12*tda33 + tda15;
+                Hq[2][1] = P_nu*tda36 + tda35*tda9;
+                Hq[2][2] = tda16 + tda29*tda9 + tda30;
+                Hq[2][3] = tda31*tda9 + tda32;
+                Hq[3][0] = P_nu*tda43 + tda42*tda9;
+                Hq[3][1] = tda11*tda34 + tda13*tda33 + tda15;
+                Hq[3][2] = tda37*tda9 + tda39;
+                Hq[3][3] = tda16 + tda40*tda9 + tda41;
+
+                for (int a = 0; a < 4; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double tq[2][6], tv[2][6];
+                        for (int l = 0; l < 2; ++l)
+                            for (int j = 0; j < 6; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                    sv += Hv[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 6; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 2 + k) * 12;
+                            double *restrict rv = Dve + (i * 2 + k) * 12;
+                            for (int j = 0; j < 6; ++j)
+                                for (int l = 0; l < 2; ++l) {
+                                    rq[j * 2 + l] += bi * tq[l][j];
+                                    rv[j * 2 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

@@ -29,7 +29,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: 29ff27d8e4f73d4251bffc577c9d229b5cced9fd37951ff43057fa9dc30904b1
+ * Spec hash: 2c64847cee473e8b5ce517b06846ca773c25ee566a5a547c126e4b7744fd2bb3
  */
 #include <math.h>
 #include <string.h>
@@ -1880,6 +1880,1119 @@ void fp_beam3d_18_ecm_stress(int n, int npts, const double *restrict xi, const d
                     o[14] = de2;
                     o[17] = sig[2];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][3]: α_t per element
+ * (elastic, shear, poisson), a time. D = ∂Ψ/∂v (the damping force, D[n][18]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void fp_beam3d_18_ecm_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 18;
+        const double *restrict e0e = e0 + (long)el * 46;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 18;
+        const double *restrict ae = alpha + (long)el * 3;
+        double *restrict De = D + (long)el * 18;
+        memset(De, 0, sizeof(double) * 18);
+        double Pe = 0.0;
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz); 2-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 3 in x, 3 across) */
+        {
+            double B[8][3][6], wJ[8];
+            fp_beam3d_18_ecm_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 8; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 4 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 4 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 4 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 4 + 3];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+
+                double g[9];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = (0.5)*P_E;
+                const double tda2 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tda3 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tda4 = 1.0/((2.0*P_nu + 2.0));
+                const double tda5 = ry0*v_rz0 + ry1*v_rz1 + ry2*v_rz2 + rz0*v_ry0 + rz1*v_ry1 + rz2*v_ry2;
+                const double tda6 = P_E*tda0;
+                const double tda7 = P_E*tda2;
+                const double tda8 = P_E*tda4*tda5;
+                const double tda9 = P_E*tda3;
+                const double Pqp = (tda0*tda0)*tda1 + tda1*(tda2*tda2) + tda1*(tda3*tda3) + tda1*tda4*(tda5*tda5);
+                g[0] = rx0*tda6;
+                g[1] = rx1*tda6;
+                g[2] = rx2*tda6;
+                g[3] = ry0*tda7 + rz0*tda8;
+                g[4] = ry1*tda7 + rz1*tda8;
+                g[5] = ry2*tda7 + rz2*tda8;
+                g[6] = ry0*tda8 + rz0*tda9;
+                g[7] = ry1*tda8 + rz1*tda9;
+                g[8] = ry2*tda8 + rz2*tda9;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        /* shear: W = ½ (e − e0)ᵀ D (e − e0), e = (2E_xz, 2E_xy); 1-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 1 in x, 3 across) */
+        {
+            double B[4][3][6], wJ[4];
+            fp_beam3d_18_ecm_tables_shear(pe, B, wJ);
+            for (int p = 0; p < 4; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_shear_0 = e0e[32 + p * 2 + 0];
+                const double e0_shear_1 = e0e[32 + p * 2 + 1];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_shear_0;
+                (void)e0_shear_1;
+
+                double g[9];
+                const double tda0 = rx0*v_ry0 + rx1*v_ry1 + rx2*v_ry2 + ry0*v_rx0 + ry1*v_rx1 + ry2*v_rx2;
+                const double tda1 = P_E*(10.0*P_nu + 10.0)/((2.0*P_nu + 2.0)*(11.0*P_nu + 12.0));
+                const double tda2 = (0.5)*tda1;
+                const double tda3 = rx0*v_rz0 + rx1*v_rz1 + rx2*v_rz2 + rz0*v_rx0 + rz1*v_rx1 + rz2*v_rx2;
+                const double tda4 = tda0*tda1;
+                const double tda5 = tda1*tda3;
+                const double Pqp = (tda0*tda0)*tda2 + tda2*(tda3*tda3);
+                g[0] = ry0*tda4 + rz0*tda5;
+                g[1] = ry1*tda4 + rz1*tda5;
+                g[2] = ry2*tda4 + rz2*tda5;
+                g[3] = rx0*tda4;
+                g[4] = rx1*tda4;
+                g[5] = rx2*tda4;
+                g[6] = rx0*tda5;
+                g[7] = rx1*tda5;
+                g[8] = rx2*tda5;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        /* poisson: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz); 2-point Gauss–Legendre along the axis × 1×1 in the cross-section (exact to degree 3 in x, 1 across) */
+        {
+            double B[2][3][6], wJ[2];
+            fp_beam3d_18_ecm_tables_poisson(pe, B, wJ);
+            for (int p = 0; p < 2; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_poisson_0 = e0e[40 + p * 3 + 0];
+                const double e0_poisson_1 = e0e[40 + p * 3 + 1];
+                const double e0_poisson_2 = e0e[40 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_poisson_0;
+                (void)e0_poisson_1;
+                (void)e0_poisson_2;
+
+                double g[9];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = P_E*tda0;
+                const double tda2 = 2.0*(P_nu*P_nu);
+                const double tda3 = tda2/(P_nu + tda2 - 1.0);
+                const double tda4 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tda5 = P_E*tda4;
+                const double tda6 = P_nu/((P_nu + 1.0)*(2.0*P_nu - 1.0));
+                const double tda7 = tda5*tda6;
+                const double tda8 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tda9 = P_E*tda8;
+                const double tda10 = tda6*tda9;
+                const double tda11 = -tda1*tda3 - tda10 - tda7;
+                const double tda12 = tda1*tda6;
+                const double tda13 = -tda10 - tda12 - tda3*tda5;
+                const double tda14 = -tda12 - tda3*tda9 - tda7;
+                const double Pqp = (0.5)*tda0*tda11 + (0.5)*tda13*tda4 + (0.5)*tda14*tda8;
+                g[0] = rx0*tda11;
+                g[1] = rx1*tda11;
+                g[2] = rx2*tda11;
+                g[3] = ry0*tda13;
+                g[4] = ry1*tda13;
+                g[5] = ry2*tda13;
+                g[6] = rz0*tda14;
+                g[7] = rz1*tda14;
+                g[8] = rz2*tda14;
+
+                const double c = wJ[p] * ae[2];
+                Pe += c * Pqp;
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as fp_beam3d_18_ecm_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][18][18], row-major. */
+void fp_beam3d_18_ecm_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 18;
+        const double *restrict e0e = e0 + (long)el * 46;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 18;
+        const double *restrict ae = alpha + (long)el * 3;
+        double *restrict De = D + (long)el * 18;
+        double *restrict Dqe = Dq + (long)el * 324;
+        double *restrict Dve = Dv + (long)el * 324;
+        memset(De, 0, sizeof(double) * 18);
+        memset(Dqe, 0, sizeof(double) * 324);
+        memset(Dve, 0, sizeof(double) * 324);
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz); 2-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 3 in x, 3 across) */
+        {
+            double B[8][3][6], wJ[8];
+            fp_beam3d_18_ecm_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 8; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 4 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 4 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 4 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 4 + 3];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = rx2*v_rx2;
+                const double tda3 = P_E*(tda0 + tda1 + tda2);
+                const double tda4 = ry0*v_ry0;
+                const double tda5 = ry1*v_ry1;
+                const double tda6 = ry2*v_ry2;
+                const double tda7 = P_E*(tda4 + tda5 + tda6);
+                const double tda8 = P_E*rz0;
+                const double tda9 = 1.0/((2.0*P_nu + 2.0));
+                const double tda10 = ry0*v_rz0;
+                const double tda11 = ry1*v_rz1;
+                const double tda12 = ry2*v_rz2;
+                const double tda13 = rz0*v_ry0;
+                const double tda14 = rz1*v_ry1;
+                const double tda15 = rz2*v_ry2;
+                const double tda16 = tda9*(tda10 + tda11 + tda12 + tda13 + tda14 + tda15);
+                const double tda17 = P_E*rz1;
+                const double tda18 = P_E*tda16;
+                const double tda19 = rz0*v_rz0;
+                const double tda20 = rz1*v_rz1;
+                const double tda21 = rz2*v_rz2;
+                const double tda22 = P_E*(tda19 + tda20 + tda21);
+                const double tda23 = P_E*ry0;
+                const double tda24 = P_E*ry1;
+                const double tda25 = P_E*rx0;
+                const double tda26 = P_E*rx1;
+                const double tda27 = P_E*(ry0*ry0);
+                const double tda28 = P_E*(rz0*rz0);
+                const double tda29 = ry1*tda23;
+                const double tda30 = rz1*tda8;
+                const double tda31 = ry2*tda23;
+                const double tda32 = rz2*tda8;
+                const double tda33 = rz0*tda9;
+                const double tda34 = ry2*tda9;
+                const double tda35 = P_E*(ry1*ry1);
+                const double tda36 = P_E*(rz1*rz1);
+                const double tda37 = ry2*tda24;
+                const double tda38 = rz2*tda17;
+                const double tda39 = rz1*tda9;
+                const double tda40 = P_E*(ry2*ry2);
+                const double tda41 = P_E*(rz2*rz2);
+                const double tda42 = rz2*tda9;
+                const double tda43 = P_E*ry2;
+                const double tda44 = P_E*rx2;
+                const double tda45 = P_E*tda4;
+                const double tda46 = P_E*tda19;
+                const double tda47 = tda23*v_ry1;
+                const double tda48 = tda8*v_rz1;
+                const double tda49 = tda23*v_ry2;
+                const double tda50 = tda8*v_rz2;
+                const double tda51 = P_E*tda9;
+                const double tda52 = tda8*tda9;
+                const double tda53 = tda24*v_ry0;
+                const double tda54 = tda17*v_rz0;
+                const double tda55 = P_E*tda5;
+                const double tda56 = P_E*tda20;
+                const double tda57 = tda24*v_ry2;
+                const double tda58 = tda17*v_rz2;
+                const double tda59 = tda17*tda9;
+                const double tda60 = tda43*v_ry0;
+                const double tda61 = P_E*rz2;
+                const double tda62 = tda61*v_rz0;
+                const double tda63 = tda43*v_ry1;
+                const double tda64 = tda61*v_rz1;
+                const double tda65 = P_E*tda6;
+                const double tda66 = P_E*tda21;
+                const double tda67 = tda61*tda9;
+                const double tda68 = tda23*tda9;
+                const double tda69 = tda24*tda9;
+                const double tda70 = tda43*tda9;
+                g[0] = rx0*tda3;
+                g[1] = rx1*tda3;
+                g[2] = rx2*tda3;
+                g[3] = ry0*tda7 + tda16*tda8;
+                g[4] = ry1*tda7 + tda16*tda17;
+                g[5] = ry2*tda7 + rz2*tda18;
+                g[6] = rz0*tda22 + tda16*tda23;
+                g[7] = rz1*tda22 + tda16*tda24;
+                g[8] = ry2*tda18 + rz2*tda22;
+                Hv[0][0] = P_E*(rx0*rx0);
+                Hv[0][1] = rx1*tda25;
+                Hv[0][2] = rx2*tda25;
+                Hv[0][3] = 0.0;
+                Hv[0][4] = 0.0;
+                Hv[0][5] = 0.0;
+                Hv[0][6] = 0.0;
+                Hv[0][7] = 0.0;
+                Hv[0][8] = 0.0;
+                Hv[1][1] = P_E*(rx1*rx1);
+                Hv[1][2] = rx2*tda26;
+                Hv[1][3] = 0.0;
+                Hv[1][4] = 0.0;
+                Hv[1][5] = 0.0;
+                Hv[1][6] = 0.0;
+                Hv[1][7] = 0.0;
+                Hv[1][8] = 0.0;
+                Hv[2][2] = P_E*(rx2*rx2);
+                Hv[2][3] = 0.0;
+                Hv[2][4] = 0.0;
+                Hv[2][5] = 0.0;
+                Hv[2][6] = 0.0;
+                Hv[2][7] = 0.0;
+                Hv[2][8] = 0.0;
+                Hv[3][3] = tda27 + tda28*tda9;
+                Hv[3][4] = tda29 + tda30*tda9;
+                Hv[3][5] = tda31 + tda32*tda9;
+                Hv[3][6] = tda23*tda33;
+                Hv[3][7] = tda24*tda33;
+                Hv[3][8] = tda34*tda8;
+                Hv[4][4] = tda35 + tda36*tda9;
+                Hv[4][5] = tda37 + tda38*tda9;
+                Hv[4][6] = tda23*tda39;
+                Hv[4][7] = tda24*tda39;
+                Hv[4][8] = tda17*tda34;
+                Hv[5][5] = tda40 + tda41*tda9;
+                Hv[5][6] = tda23*tda42;
+                Hv[5][7] = tda24*tda42;
+                Hv[5][8] = tda42*tda43;
+                Hv[6][6] = tda27*tda9 + tda28;
+                Hv[6][7] = tda29*tda9 + tda30;
+                Hv[6][8] = tda31*tda9 + tda32;
+                Hv[7][7] = tda35*tda9 + tda36;
+                Hv[7][8] = tda37*tda9 + tda38;
+                Hv[8][8] = tda40*tda9 + tda41;
+                Hq[0][0] = P_E*tda0 + tda3;
+                Hq[0][1] = tda25*v_rx1;
+                Hq[0][2] = tda25*v_rx2;
+                Hq[0][3] = 0.0;
+                Hq[0][4] = 0.0;
+                Hq[0][5] = 0.0;
+                Hq[0][6] = 0.0;
+                Hq[0][7] = 0.0;
+                Hq[0][8] = 0.0;
+                Hq[1][0] = tda26*v_rx0;
+                Hq[1][1] = P_E*tda1 + tda3;
+                Hq[1][2] = tda26*v_rx2;
+                Hq[1][3] = 0.0;
+                Hq[1][4] = 0.0;
+                Hq[1][5] = 0.0;
+                Hq[1][6] = 0.0;
+                Hq[1][7] = 0.0;
+                Hq[1][8] = 0.0;
+                Hq[2][0] = tda44*v_rx0;
+                Hq[2][1] = tda44*v_rx1;
+                Hq[2][2] = P_E*tda2 + tda3;
+                Hq[2][3] = 0.0;
+                Hq[2][4] = 0.0;
+                Hq[2][5] = 0.0;
+                Hq[2][6] = 0.0;
+                Hq[2][7] = 0.0;
+                Hq[2][8] = 0.0;
+                Hq[3][0] = 0.0;
+                Hq[3][1] = 0.0;
+                Hq[3][2] = 0.0;
+                Hq[3][3] = tda45 + tda46*tda9 + tda7;
+                Hq[3][4] = tda47 + tda48*tda9;
+                Hq[3][5] = tda49 + tda50*tda9;
+                Hq[3][6] = tda13*tda51 + tda18;
+                Hq[3][7] = tda52*v_ry1;
+                Hq[3][8] = tda52*v_ry2;
+                Hq[4][0] = 0.0;
+                Hq[4][1] = 0.0;
+                Hq[4][2] = 0.0;
+                Hq[4][3] = tda53 + tda54*tda9;
+                Hq[4][4] = tda55 + tda56*tda9 + tda7;
+                Hq[4][5] = tda57 + tda58*tda9;
+                Hq[4][6] = tda59*v_ry0;
+                Hq[4][7] = tda14*tda51 + tda18;
+                Hq[4][8] = tda59*v_ry2;
+                Hq[5][0] = 0.0;
+                Hq[5][1] = 0.0;
+                Hq[5][2] = 0.0;
+                Hq[5][3] = tda60 + tda62*tda9;
+                Hq[5][4] = tda63 + tda64*tda9;
+                Hq[5][5] = tda65 + tda66*tda9 + tda7;
+                Hq[5][6] = tda67*v_ry0;
+                Hq[5][7] = tda67*v_ry1;
+                Hq[5][8] = tda15*tda51 + tda18;
+                Hq[6][0] = 0.0;
+                Hq[6][1] = 0.0;
+                Hq[6][2] = 0.0;
+                Hq[6][3] = tda10*tda51 + tda18;
+                Hq[6][4] = tda68*v_rz1;
+                Hq[6][5] = tda68*v_rz2;
+                Hq[6][6] = tda22 + tda45*tda9 + tda46;
+                Hq[6][7] = tda47*tda9 + tda48;
+                Hq[6][8] = tda49*tda9 + tda50;
+                Hq[7][0] = 0.0;
+                Hq[7][1] = 0.0;
+                Hq[7][2] = 0.0;
+                Hq[7][3] = tda69*v_rz0;
+                Hq[7][4] = tda11*tda51 + tda18;
+                Hq[7][5] = tda69*v_rz2;
+                Hq[7][6] = tda53*tda9 + tda54;
+                Hq[7][7] = tda22 + tda55*tda9 + tda56;
+                Hq[7][8] = tda57*tda9 + tda58;
+                Hq[8][0] = 0.0;
+                Hq[8][1] = 0.0;
+                Hq[8][2] = 0.0;
+                Hq[8][3] = tda70*v_rz0;
+                Hq[8][4] = tda70*v_rz1;
+                Hq[8][5] = tda12*tda51 + tda18;
+                Hq[8][6] = tda60*tda9 + tda62;
+                Hq[8][7] = tda63*tda9 + tda64;
+                Hq[8][8] = tda22 + tda65*tda9 + tda66;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][6], tv[3][6];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 6; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 6; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 18;
+                            double *restrict rv = Dve + (i * 3 + k) * 18;
+                            for (int j = 0; j < 6; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* shear: W = ½ (e − e0)ᵀ D (e − e0), e = (2E_xz, 2E_xy); 1-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 1 in x, 3 across) */
+        {
+            double B[4][3][6], wJ[4];
+            fp_beam3d_18_ecm_tables_shear(pe, B, wJ);
+            for (int p = 0; p < 4; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_shear_0 = e0e[32 + p * 2 + 0];
+                const double e0_shear_1 = e0e[32 + p * 2 + 1];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_shear_0;
+                (void)e0_shear_1;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = rx0*v_ry0;
+                const double tda1 = rx1*v_ry1;
+                const double tda2 = rx2*v_ry2;
+                const double tda3 = ry0*v_rx0;
+                const double tda4 = ry1*v_rx1;
+                const double tda5 = ry2*v_rx2;
+                const double tda6 = P_E*(10.0*P_nu + 10.0)/((2.0*P_nu + 2.0)*(11.0*P_nu + 12.0));
+                const double tda7 = tda6*(tda0 + tda1 + tda2 + tda3 + tda4 + tda5);
+                const double tda8 = rx0*v_rz0;
+                const double tda9 = rx1*v_rz1;
+                const double tda10 = rx2*v_rz2;
+                const double tda11 = rz0*v_rx0;
+                const double tda12 = rz1*v_rx1;
+                const double tda13 = rz2*v_rx2;
+                const double tda14 = tda6*(tda10 + tda11 + tda12 + tda13 + tda8 + tda9);
+                const double tda15 = ry0*tda6;
+                const double tda16 = rz0*tda6;
+                const double tda17 = ry1*tda6;
+                const double tda18 = rz1*tda6;
+                const double tda19 = ry2*tda6;
+                const double tda20 = rz2*tda6;
+                const double tda21 = (rx0*rx0)*tda6;
+                const double tda22 = rx0*tda6;
+                const double tda23 = rx1*tda22;
+                const double tda24 = rx2*tda22;
+                const double tda25 = (rx1*rx1)*tda6;
+                const double tda26 = rx1*tda6;
+                const double tda27 = rx2*tda26;
+                const double tda28 = (rx2*rx2)*tda6;
+                const double tda29 = tda22*v_rx0;
+                const double tda30 = tda22*v_rx1;
+                const double tda31 = tda22*v_rx2;
+                const double tda32 = tda26*v_rx0;
+                const double tda33 = tda26*v_rx1;
+                const double tda34 = tda26*v_rx2;
+                const double tda35 = rx2*tda6;
+                const double tda36 = tda35*v_rx0;
+                const double tda37 = tda35*v_rx1;
+                const double tda38 = tda35*v_rx2;
+                g[0] = ry0*tda7 + rz0*tda14;
+                g[1] = ry1*tda7 + rz1*tda14;
+                g[2] = ry2*tda7 + rz2*tda14;
+                g[3] = rx0*tda7;
+                g[4] = rx1*tda7;
+                g[5] = rx2*tda7;
+                g[6] = rx0*tda14;
+                g[7] = rx1*tda14;
+                g[8] = rx2*tda14;
+                Hv[0][0] = (ry0*ry0)*tda6 + (rz0*rz0)*tda6;
+                Hv[0][1] = ry1*tda15 + rz1*tda16;
+                Hv[0][2] = ry2*tda15 + rz2*tda16;
+                Hv[0][3] = rx0*tda15;
+                Hv[0][4] = rx1*tda15;
+                Hv[0][5] = rx2*tda15;
+                Hv[0][6] = rx0*tda16;
+                Hv[0][7] = rx1*tda16;
+                Hv[0][8] = rx2*tda16;
+                Hv[1][1] = (ry1*ry1)*tda6 + (rz1*rz1)*tda6;
+                Hv[1][2] = ry2*tda17 + rz2*tda18;
+                Hv[1][3] = rx0*tda17;
+                Hv[1][4] = rx1*tda17;
+                Hv[1][5] = rx2*tda17;
+                Hv[1][6] = rx0*tda18;
+                Hv[1][7] = rx1*tda18;
+                Hv[1][8] = rx2*tda18;
+                Hv[2][2] = (ry2*ry2)*tda6 + (rz2*rz2)*tda6;
+                Hv[2][3] = rx0*tda19;
+                Hv[2][4] = rx1*tda19;
+                Hv[2][5] = rx2*tda19;
+                Hv[2][6] = rx0*tda20;
+                Hv[2][7] = rx1*tda20;
+                Hv[2][8] = rx2*tda20;
+                Hv[3][3] = tda21;
+                Hv[3][4] = tda23;
+                Hv[3][5] = tda24;
+                Hv[3][6] = 0.0;
+                Hv[3][7] = 0.0;
+                Hv[3][8] = 0.0;
+                Hv[4][4] = tda25;
+                Hv[4][5] = tda27;
+                Hv[4][6] = 0.0;
+                Hv[4][7] = 0.0;
+                Hv[4][8] = 0.0;
+                Hv[5][5] = tda28;
+                Hv[5][6] = 0.0;
+                Hv[5][7] = 0.0;
+                Hv[5][8] = 0.0;
+                Hv[6][6] = tda21;
+                Hv[6][7] = tda23;
+                Hv[6][8] = tda24;
+                Hv[7][7] = tda25;
+                Hv[7][8] = tda27;
+                Hv[8][8] = tda28;
+                Hq[0][0] = tda15*v_ry0 + tda16*v_rz0;
+                Hq[0][1] = tda15*v_ry1 + tda16*v_rz1;
+                Hq[0][2] = tda15*v_ry2 + tda16*v_rz2;
+                Hq[0][3] = tda3*tda6 + tda7;
+                Hq[0][4] = tda15*v_rx1;
+                Hq[0][5] = tda15*v_rx2;
+                Hq[0][6] = tda11*tda6 + tda14;
+                Hq[0][7] = tda16*v_rx1;
+                Hq[0][8] = tda16*v_rx2;
+                Hq[1][0] = tda17*v_ry0 + tda18*v_rz0;
+                Hq[1][1] = tda17*v_ry1 + tda18*v_rz1;
+                Hq[1][2] = tda17*v_ry2 + tda18*v_rz2;
+                Hq[1][3] = tda17*v_rx0;
+                Hq[1][4] = tda4*tda6 + tda7;
+                Hq[1][5] = tda17*v_rx2;
+                Hq[1][6] = tda18*v_rx0;
+                Hq[1][7] = tda12*tda6 + tda14;
+                Hq[1][8] = tda18*v_rx2;
+                Hq[2][0] = tda19*v_ry0 + tda20*v_rz0;
+                Hq[2][1] = tda19*v_ry1 + tda20*v_rz1;
+                Hq[2][2] = tda19*v_ry2 + tda20*v_rz2;
+                Hq[2][3] = tda19*v_rx0;
+                Hq[2][4] = tda19*v_rx1;
+                Hq[2][5] = tda5*tda6 + tda7;
+                Hq[2][6] = tda20*v_rx0;
+                Hq[2][7] = tda20*v_rx1;
+                Hq[2][8] = tda13*tda6 + tda14;
+                Hq[3][0] = tda0*tda6 + tda7;
+                Hq[3][1] = tda22*v_ry1;
+                Hq[3][2] = tda22*v_ry2;
+                Hq[3][3] = tda29;
+                Hq[3][4] = tda30;
+                Hq[3][5] = tda31;
+                Hq[3][6] = 0.0;
+                Hq[3][7] = 0.0;
+                Hq[3][8] = 0.0;
+                Hq[4][0] = tda26*v_ry0;
+                Hq[4][1] = tda1*tda6 + tda7;
+                Hq[4][2] = tda26*v_ry2;
+                Hq[4][3] = tda32;
+                Hq[4][4] = tda33;
+                Hq[4][5] = tda34;
+                Hq[4][6] = 0.0;
+                Hq[4][7] = 0.0;
+                Hq[4][8] = 0.0;
+                Hq[5][0] = tda35*v_ry0;
+                Hq[5][1] = tda35*v_ry1;
+                Hq[5][2] = tda2*tda6 + tda7;
+                Hq[5][3] = tda36;
+                Hq[5][4] = tda37;
+                Hq[5][5] = tda38;
+                Hq[5][6] = 0.0;
+                Hq[5][7] = 0.0;
+                Hq[5][8] = 0.0;
+                Hq[6][0] = tda14 + tda6*tda8;
+                Hq[6][1] = tda22*v_rz1;
+                Hq[6][2] = tda22*v_rz2;
+                Hq[6][3] = 0.0;
+                Hq[6][4] = 0.0;
+                Hq[6][5] = 0.0;
+                Hq[6][6] = tda29;
+                Hq[6][7] = tda30;
+                Hq[6][8] = tda31;
+                Hq[7][0] = tda26*v_rz0;
+                Hq[7][1] = tda14 + tda6*tda9;
+                Hq[7][2] = tda26*v_rz2;
+                Hq[7][3] = 0.0;
+                Hq[7][4] = 0.0;
+                Hq[7][5] = 0.0;
+                Hq[7][6] = tda32;
+                Hq[7][7] = tda33;
+                Hq[7][8] = tda34;
+                Hq[8][0] = tda35*v_rz0;
+                Hq[8][1] = tda35*v_rz1;
+                Hq[8][2] = tda10*tda6 + tda14;
+                Hq[8][3] = 0.0;
+                Hq[8][4] = 0.0;
+                Hq[8][5] = 0.0;
+                Hq[8][6] = tda36;
+                Hq[8][7] = tda37;
+                Hq[8][8] = tda38;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][6], tv[3][6];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 6; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 6; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 18;
+                            double *restrict rv = Dve + (i * 3 + k) * 18;
+                            for (int j = 0; j < 6; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* poisson: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz); 2-point Gauss–Legendre along the axis × 1×1 in the cross-section (exact to degree 3 in x, 1 across) */
+        {
+            double B[2][3][6], wJ[2];
+            fp_beam3d_18_ecm_tables_poisson(pe, B, wJ);
+            for (int p = 0; p < 2; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_poisson_0 = e0e[40 + p * 3 + 0];
+                const double e0_poisson_1 = e0e[40 + p * 3 + 1];
+                const double e0_poisson_2 = e0e[40 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 6; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_poisson_0;
+                (void)e0_poisson_1;
+                (void)e0_poisson_2;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = rx2*v_rx2;
+                const double tda3 = P_E*(tda0 + tda1 + tda2);
+                const double tda4 = 2.0*(P_nu*P_nu);
+                const double tda5 = tda4/(P_nu + tda4 - 1.0);
+                const double tda6 = ry0*v_ry0;
+                const double tda7 = ry1*v_ry1;
+                const double tda8 = ry2*v_ry2;
+                const double tda9 = P_E*(tda6 + tda7 + tda8);
+                const double tda10 = P_nu/((P_nu + 1.0)*(2.0*P_nu - 1.0));
+                const double tda11 = tda10*tda9;
+                const double tda12 = rz0*v_rz0;
+                const double tda13 = rz1*v_rz1;
+                const double tda14 = rz2*v_rz2;
+                const double tda15 = P_E*(tda12 + tda13 + tda14);
+                const double tda16 = tda10*tda15;
+                const double tda17 = tda11 + tda16 + tda3*tda5;
+                const double tda18 = -tda17;
+                const double tda19 = tda10*tda3;
+                const double tda20 = tda16 + tda19 + tda5*tda9;
+                const double tda21 = -tda20;
+                const double tda22 = tda11 + tda15*tda5 + tda19;
+                const double tda23 = -tda22;
+                const double tda24 = P_E*tda5;
+                const double tda25 = rx0*tda24;
+                const double tda26 = P_E*tda10;
+                const double tda27 = rx0*tda26;
+                const double tda28 = rx1*tda24;
+                const double tda29 = rx1*tda26;
+                const double tda30 = rx2*tda26;
+                const double tda31 = ry0*tda24;
+                const double tda32 = ry0*tda26;
+                const double tda33 = ry1*tda24;
+                const double tda34 = ry1*tda26;
+                const double tda35 = ry2*tda26;
+                const double tda36 = rz0*tda24;
+                const double tda37 = rz1*tda24;
+                const double tda38 = rx2*tda24;
+                const double tda39 = ry2*tda24;
+                const double tda40 = rz0*tda26;
+                const double tda41 = rz1*tda26;
+                const double tda42 = rz2*tda26;
+                const double tda43 = rz2*tda24;
+                g[0] = rx0*tda18;
+                g[1] = rx1*tda18;
+                g[2] = rx2*tda18;
+                g[3] = ry0*tda21;
+                g[4] = ry1*tda21;
+                g[5] = ry2*tda21;
+                g[6] = rz0*tda23;
+                g[7] = rz1*tda23;
+                g[8] = rz2*tda23;
+                Hv[0][0] = -(rx0*rx0)*tda24;
+                Hv[0][1] = -rx1*tda25;
+                Hv[0][2] = -rx2*tda25;
+                Hv[0][3] = -ry0*tda27;
+                Hv[0][4] = -ry1*tda27;
+                Hv[0][5] = -ry2*tda27;
+                Hv[0][6] = -rz0*tda27;
+                Hv[0][7] = -rz1*tda27;
+                Hv[0][8] = -rz2*tda27;
+                Hv[1][1] = -(rx1*rx1)*tda24;
+                Hv[1][2] = -rx2*tda28;
+                Hv[1][3] = -ry0*tda29;
+                Hv[1][4] = -ry1*tda29;
+                Hv[1][5] = -ry2*tda29;
+                Hv[1][6] = -rz0*tda29;
+                Hv[1][7] = -rz1*tda29;
+                Hv[1][8] = -rz2*tda29;
+                Hv[2][2] = -(rx2*rx2)*tda24;
+                Hv[2][3] = -ry0*tda30;
+                Hv[2][4] = -ry1*tda30;
+                Hv[2][5] = -ry2*tda30;
+                Hv[2][6] = -rz0*tda30;
+                Hv[2][7] = -rz1*tda30;
+                Hv[2][8] = -rz2*tda30;
+                Hv[3][3] = -(ry0*ry0)*tda24;
+                Hv[3][4] = -ry1*tda31;
+                Hv[3][5] = -ry2*tda31;
+                Hv[3][6] = -rz0*tda32;
+                Hv[3][7] = -rz1*tda32;
+                Hv[3][8] = -rz2*tda32;
+                Hv[4][4] = -(ry1*ry1)*tda24;
+                Hv[4][5] = -ry2*tda33;
+                Hv[4][6] = -rz0*tda34;
+                Hv[4][7] = -rz1*tda34;
+                Hv[4][8] = -rz2*tda34;
+                Hv[5][5] = -(ry2*ry2)*tda24;
+                Hv[5][6] = -rz0*tda35;
+                Hv[5][7] = -rz1*tda35;
+                Hv[5][8] = -rz2*tda35;
+                Hv[6][6] = -(rz0*rz0)*tda24;
+                Hv[6][7] = -rz1*tda36;
+                Hv[6][8] = -rz2*tda36;
+                Hv[7][7] = -(rz1*rz1)*tda24;
+                Hv[7][8] = -rz2*tda37;
+                Hv[8][8] = -(rz2*rz2)*tda24;
+                Hq[0][0] = -tda0*tda24 - tda17;
+                Hq[0][1] = -tda25*v_rx1;
+                Hq[0][2] = -tda25*v_rx2;
+                Hq[0][3] = -tda27*v_ry0;
+                Hq[0][4] = -tda27*v_ry1;
+                Hq[0][5] = -tda27*v_ry2;
+                Hq[0][6] = -tda27*v_rz0;
+                Hq[0][7] = -tda27*v_rz1;
+                Hq[0][8] = -tda27*v_rz2;
+                Hq[1][0] = -tda28*v_rx0;
+                Hq[1][1] = -tda1*tda24 - tda17;
+                Hq[1][2] = -tda28*v_rx2;
+                Hq[1][3] = -tda29*v_ry0;
+                Hq[1][4] = -tda29*v_ry1;
+                Hq[1][5] = -tda29*v_ry2;
+                Hq[1][6] = -tda29*v_rz0;
+                Hq[1][7] = -tda29*v_rz1;
+                Hq[1][8] = -tda29*v_rz2;
+                Hq[2][0] = -tda38*v_rx0;
+                Hq[2][1] = -tda38*v_rx1;
+                Hq[2][2] = -tda17 - tda2*tda24;
+                Hq[2][3] = -tda30*v_ry0;
+                Hq[2][4] = -tda30*v_ry1;
+                Hq[2][5] = -tda30*v_ry2;
+                Hq[2][6] = -tda30*v_rz0;
+                Hq[2][7] = -tda30*v_rz1;
+                Hq[2][8] = -tda30*v_rz2;
+                Hq[3][0] = -tda32*v_rx0;
+                Hq[3][1] = -tda32*v_rx1;
+                Hq[3][2] = -tda32*v_rx2;
+                Hq[3][3] = -tda20 - tda24*tda6;
+                Hq[3][4] = -tda31*v_ry1;
+                Hq[3][5] = -tda31*v_ry2;
+                Hq[3][6] = -tda32*v_rz0;
+                Hq[3][7] = -tda32*v_rz1;
+                Hq[3][8] = -tda32*v_rz2;
+                Hq[4][0] = -tda34*v_rx0;
+                Hq[4][1] = -tda34*v_rx1;
+                Hq[4][2] = -tda34*v_rx2;
+                Hq[4][3] = -tda33*v_ry0;
+                Hq[4][4] = -tda20 - tda24*tda7;
+                Hq[4][5] = -tda33*v_ry2;
+                Hq[4][6] = -tda34*v_rz0;
+                Hq[4][7] = -tda34*v_rz1;
+                Hq[4][8] = -tda34*v_rz2;
+                Hq[5][0] = -tda35*v_rx0;
+                Hq[5][1] = -tda35*v_rx1;
+                Hq[5][2] = -tda35*v_rx2;
+                Hq[5][3] = -tda39*v_ry0;
+                Hq[5][4] = -tda39*v_ry1;
+                Hq[5][5] = -tda20 - tda24*tda8;
+                Hq[5][6] = -tda35*v_rz0;
+                Hq[5][7] = -tda35*v_rz1;
+                Hq[5][8] = -tda35*v_rz2;
+                Hq[6][0] = -tda40*v_rx0;
+                Hq[6][1] = -tda40*v_rx1;
+                Hq[6][2] = -tda40*v_rx2;
+                Hq[6][3] = -tda40*v_ry0;
+                Hq[6][4] = -tda40*v_ry1;
+                Hq[6][5] = -tda40*v_ry2;
+                Hq[6][6] = -tda12*tda24 - tda22;
+                Hq[6][7] = -tda36*v_rz1;
+                Hq[6][8] = -tda36*v_rz2;
+                Hq[7][0] = -tda41*v_rx0;
+                Hq[7][1] = -tda41*v_rx1;
+                Hq[7][2] = -tda41*v_rx2;
+                Hq[7][3] = -tda41*v_ry0;
+                Hq[7][4] = -tda41*v_ry1;
+                Hq[7][5] = -tda41*v_ry2;
+                Hq[7][6] = -tda37*v_rz0;
+                Hq[7][7] = -tda13*tda24 - tda22;
+                Hq[7][8] = -tda37*v_rz2;
+                Hq[8][0] = -tda42*v_rx0;
+                Hq[8][1] = -tda42*v_rx1;
+                Hq[8][2] = -tda42*v_rx2;
+                Hq[8][3] = -tda42*v_ry0;
+                Hq[8][4] = -tda42*v_ry1;
+                Hq[8][5] = -tda42*v_ry2;
+                Hq[8][6] = -tda43*v_rz0;
+                Hq[8][7] = -tda43*v_rz1;
+                Hq[8][8] = -tda14*tda24 - tda22;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[2];
+                for (int i = 0; i < 6; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][6], tv[3][6];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 6; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 6; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 18;
+                            double *restrict rv = Dve + (i * 3 + k) * 18;
+                            for (int j = 0; j < 6; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

@@ -29,7 +29,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: 925fcc85a1633a1a329e0bf7c9698f7c5a8b00af5ab4e6b1144b25b9756340ed
+ * Spec hash: f2156330a43923a561bcedfb33b8e603dccd372336bc8bb4a5f9537eca7c7d37
  */
 #include <math.h>
 #include <string.h>
@@ -1435,6 +1435,703 @@ void fp_beam3d_24_curved_stress(int n, int npts, const double *restrict xi, cons
                     o[5] = de5;
                     o[11] = sig[5];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][1]: α_t per element
+ * (elastic), a time. D = ∂Ψ/∂v (the damping force, D[n][24]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void fp_beam3d_24_curved_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 24;
+        const double *restrict e0e = e0 + (long)el * 72;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 24;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 24;
+        memset(De, 0, sizeof(double) * 24);
+        double Pe = 0.0;
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[12][3][8], wJ[12];
+            fp_beam3d_24_curved_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+
+                double g[9];
+                const double tda0 = 2.0*e0_elastic_0 + 1.0;
+                const double tda1 = 1.0/(tda0);
+                const double tda2 = 2.0*P_nu;
+                const double tda3 = P_E/(tda2 + 2.0);
+                const double tda4 = 2.0*tda3;
+                const double tda5 = P_E*P_nu/((1.0 - tda2)*(P_nu + 1.0));
+                const double tda6 = tda4 + tda5;
+                const double tda7 = tda1*tda6;
+                const double tda8 = sqrt(tda0);
+                const double tda9 = 1.0/(tda8);
+                const double tda10 = e0_elastic_5*tda1;
+                const double tda11 = e0_elastic_3 - e0_elastic_4*tda10;
+                const double tda12 = (tda11*tda11);
+                const double tda13 = (e0_elastic_5*e0_elastic_5);
+                const double tda14 = 2.0*e0_elastic_1 - tda1*tda13 + 1.0;
+                const double tda15 = 1.0/(tda14);
+                const double tda16 = 2.0*e0_elastic_2 - (e0_elastic_4*e0_elastic_4)*tda1 - tda12*tda15 + 1.0;
+                const double tda17 = sqrt(tda16);
+                const double tda18 = 1.0/(tda17);
+                const double tda19 = tda18*tda9;
+                const double tda20 = -e0_elastic_4*tda19 + e0_elastic_5*tda11*tda15*tda18*tda9;
+                const double tda21 = (tda20*tda20);
+                const double tda22 = tda1*tda21;
+                const double tda23 = tda22*tda5;
+                const double tda24 = 1.0/(tda0*tda0);
+                const double tda25 = tda13*tda24;
+                const double tda26 = tda15*tda5;
+                const double tda27 = tda25*tda26;
+                const double tda28 = tda21*tda7;
+                const double tda29 = tda1*tda5;
+                const double tda30 = tda27 + tda28 + tda29;
+                const double tda31 = tda15*tda6;
+                const double tda32 = tda15*(tda23 + tda25*tda31 + tda29);
+                const double tda33 = 4.0*tda21;
+                const double tda34 = tda15*tda3;
+                const double tda35 = tda13*tda34/(tda0*tda0*tda0);
+                const double tda36 = sqrt(tda14);
+                const double tda37 = tda36*tda8;
+                const double tda38 = tda17*tda37;
+                const double tda39 = 1.0/(tda16);
+                const double tda40 = tda30*tda39;
+                const double tda41 = 1.0/(tda14*tda14);
+                const double tda42 = tda12*tda41;
+                const double tda43 = tda11*tda41;
+                const double tda44 = 1.0/(tda0*sqrt(tda0));
+                const double tda45 = tda20*tda44;
+                const double tda46 = e0_elastic_5*tda45;
+                const double tda47 = tda18*tda37;
+                const double tda48 = tda11*tda15;
+                const double tda49 = e0_elastic_5*tda15;
+                const double tda50 = tda18*tda20*tda4;
+                const double tda51 = tda44*tda50;
+                const double tda52 = tda19*tda20;
+                const double tda53 = tda30*tda52;
+                const double tda54 = 1.0/(tda36);
+                const double tda55 = tda20*tda9;
+                const double tda56 = tda10*tda18;
+                const double tda57 = tda11/(tda14*sqrt(tda14));
+                const double tda58 = tda54*tda55 + tda56*tda57;
+                const double tda59 = tda39*tda42;
+                const double tda60 = tda15*(tda31 + tda5*tda59);
+                const double tda61 = tda26 + tda59*tda6;
+                const double tda62 = tda3*tda39;
+                const double tda63 = tda48*tda61;
+                const double tda64 = tda39*tda43;
+                const double tda65 = tda4*tda64;
+                const double tda66 = tda18*tda58;
+                const double tda67 = 1.0/(tda16*sqrt(tda16));
+                const double tda68 = tda6*tda67;
+                const double tda69 = tda11*tda31;
+                const double tda70 = tda55*tda67*tda69;
+                const double tda71 = tda10*tda15;
+                const double tda72 = tda5*tda71;
+                const double tda73 = tda15*tda62;
+                const double tda74 = tda3*tda54;
+                const double tda75 = tda1*tda62;
+                const double tda76 = tda28*tda39;
+                const double tda77 = tda48*tda52;
+                const double Dh0_0 = tda38*(tda1*(tda23 + tda27 + tda7) + tda22*tda30 + tda24*tda3*tda33 + tda25*tda32 + tda33*tda35 + 4.0*tda35);
+                const double Dh0_1 = tda38*(4.0*tda18*tda3*tda43*tda46 + tda32 + tda40*tda42);
+                const double Dh0_2 = tda30*tda47;
+                const double Dh0_3 = tda38*(-tda40*tda48 - tda49*tda51);
+                const double Dh0_4 = tda38*(tda51 + tda53 + tda13*tda15*tda50/(tda0*tda0*sqrt(tda0)));
+                const double Dh0_5 = tda38*(-tda10*tda32 - tda24*tda4*tda49 - tda4*tda46*tda54*tda58 - tda48*tda51 - tda48*tda53);
+                const double Dh1_1 = tda38*(4.0*tda12*tda62/(tda14*tda14*tda14) + tda59*tda61 + tda60);
+                const double Dh1_2 = tda47*tda61;
+                const double Dh1_3 = tda38*(-tda39*tda63 - tda65);
+                const double Dh1_4 = tda38*(tda10*tda65 + tda52*tda61);
+                const double Dh1_5 = tda38*(-tda10*tda60 - tda4*tda57*tda66 - tda52*tda63);
+                const double Dh2_2 = tda37*tda68;
+                const double Dh2_3 = -tda11*tda54*tda68*tda8;
+                const double Dh2_4 = tda20*tda36*tda39*tda6;
+                const double Dh2_5 = tda38*(-tda39*tda72 - tda70);
+                const double Dh3_3 = tda38*(tda73 + tda42*tda6/(tda16*tda16));
+                const double Dh3_4 = tda38*(-tda10*tda73 - tda70);
+                const double Dh3_5 = tda38*(tda10*tda5*tda64 + tda42*tda55*tda68 + tda66*tda74);
+                const double Dh4_4 = tda38*(tda25*tda73 + tda75 + tda76);
+                const double Dh4_5 = tda38*(-tda18*tda45*tda49*tda5 - tda48*tda75 - tda48*tda76 - tda56*tda58*tda74);
+                const double Dh5_5 = tda38*(tda1*tda3*tda59 + tda1*tda34 + tda3*(tda58*tda58) - tda71*(-tda49*tda7 - tda5*tda77) - tda77*(-tda52*tda69 - tda72));
+                const double tdb0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tdb1 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tdb2 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tdb3 = ry0*v_rz0 + ry1*v_rz1 + ry2*v_rz2 + rz0*v_ry0 + rz1*v_ry1 + rz2*v_ry2;
+                const double tdb4 = rx0*v_rz0 + rx1*v_rz1 + rx2*v_rz2 + rz0*v_rx0 + rz1*v_rx1 + rz2*v_rx2;
+                const double tdb5 = rx0*v_ry0 + rx1*v_ry1 + rx2*v_ry2 + ry0*v_rx0 + ry1*v_rx1 + ry2*v_rx2;
+                const double tdb6 = Dh0_0*tdb0 + Dh0_1*tdb1 + Dh0_2*tdb2 + Dh0_3*tdb3 + Dh0_4*tdb4 + Dh0_5*tdb5;
+                const double tdb7 = Dh0_1*tdb0 + Dh1_1*tdb1 + Dh1_2*tdb2 + Dh1_3*tdb3 + Dh1_4*tdb4 + Dh1_5*tdb5;
+                const double tdb8 = Dh0_2*tdb0 + Dh1_2*tdb1 + Dh2_2*tdb2 + Dh2_3*tdb3 + Dh2_4*tdb4 + Dh2_5*tdb5;
+                const double tdb9 = Dh0_3*tdb0 + Dh1_3*tdb1 + Dh2_3*tdb2 + Dh3_3*tdb3 + Dh3_4*tdb4 + Dh3_5*tdb5;
+                const double tdb10 = Dh0_4*tdb0 + Dh1_4*tdb1 + Dh2_4*tdb2 + Dh3_4*tdb3 + Dh4_4*tdb4 + Dh4_5*tdb5;
+                const double tdb11 = Dh0_5*tdb0 + Dh1_5*tdb1 + Dh2_5*tdb2 + Dh3_5*tdb3 + Dh4_5*tdb4 + Dh5_5*tdb5;
+                const double Pqp = (0.5)*tdb0*tdb6 + (0.5)*tdb1*tdb7 + (0.5)*tdb10*tdb4 + (0.5)*tdb11*tdb5 + (0.5)*tdb2*tdb8 + (0.5)*tdb3*tdb9;
+                g[0] = rx0*tdb6 + ry0*tdb11 + rz0*tdb10;
+                g[1] = rx1*tdb6 + ry1*tdb11 + rz1*tdb10;
+                g[2] = rx2*tdb6 + ry2*tdb11 + rz2*tdb10;
+                g[3] = rx0*tdb11 + ry0*tdb7 + rz0*tdb9;
+                g[4] = rx1*tdb11 + ry1*tdb7 + rz1*tdb9;
+                g[5] = rx2*tdb11 + ry2*tdb7 + rz2*tdb9;
+                g[6] = rx0*tdb10 + ry0*tdb9 + rz0*tdb8;
+                g[7] = rx1*tdb10 + ry1*tdb9 + rz1*tdb8;
+                g[8] = rx2*tdb10 + ry2*tdb9 + rz2*tdb8;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as fp_beam3d_24_curved_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][24][24], row-major. */
+void fp_beam3d_24_curved_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 24;
+        const double *restrict e0e = e0 + (long)el * 72;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 24;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 24;
+        double *restrict Dqe = Dq + (long)el * 576;
+        double *restrict Dve = Dv + (long)el * 576;
+        memset(De, 0, sizeof(double) * 24);
+        memset(Dqe, 0, sizeof(double) * 576);
+        memset(Dve, 0, sizeof(double) * 576);
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[12][3][8], wJ[12];
+            fp_beam3d_24_curved_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = 2.0*e0_elastic_0 + 1.0;
+                const double tda1 = 1.0/(tda0);
+                const double tda2 = 2.0*P_nu;
+                const double tda3 = P_E/(tda2 + 2.0);
+                const double tda4 = 2.0*tda3;
+                const double tda5 = P_E*P_nu/((1.0 - tda2)*(P_nu + 1.0));
+                const double tda6 = tda4 + tda5;
+                const double tda7 = tda1*tda6;
+                const double tda8 = sqrt(tda0);
+                const double tda9 = 1.0/(tda8);
+                const double tda10 = e0_elastic_5*tda1;
+                const double tda11 = e0_elastic_3 - e0_elastic_4*tda10;
+                const double tda12 = (tda11*tda11);
+                const double tda13 = (e0_elastic_5*e0_elastic_5);
+                const double tda14 = 2.0*e0_elastic_1 - tda1*tda13 + 1.0;
+                const double tda15 = 1.0/(tda14);
+                const double tda16 = 2.0*e0_elastic_2 - (e0_elastic_4*e0_elastic_4)*tda1 - tda12*tda15 + 1.0;
+                const double tda17 = sqrt(tda16);
+                const double tda18 = 1.0/(tda17);
+                const double tda19 = tda18*tda9;
+                const double tda20 = -e0_elastic_4*tda19 + e0_elastic_5*tda11*tda15*tda18*tda9;
+                const double tda21 = (tda20*tda20);
+                const double tda22 = tda1*tda21;
+                const double tda23 = tda22*tda5;
+                const double tda24 = 1.0/(tda0*tda0);
+                const double tda25 = tda13*tda24;
+                const double tda26 = tda15*tda5;
+                const double tda27 = tda25*tda26;
+                const double tda28 = tda21*tda7;
+                const double tda29 = tda1*tda5;
+                const double tda30 = tda27 + tda28 + tda29;
+                const double tda31 = tda15*tda6;
+                const double tda32 = tda15*(tda23 + tda25*tda31 + tda29);
+                const double tda33 = 4.0*tda21;
+                const double tda34 = tda15*tda3;
+                const double tda35 = tda13*tda34/(tda0*tda0*tda0);
+                const double tda36 = sqrt(tda14);
+                const double tda37 = tda36*tda8;
+                const double tda38 = tda17*tda37;
+                const double tda39 = 1.0/(tda16);
+                const double tda40 = tda30*tda39;
+                const double tda41 = 1.0/(tda14*tda14);
+                const double tda42 = tda12*tda41;
+                const double tda43 = tda11*tda41;
+                const double tda44 = 1.0/(tda0*sqrt(tda0));
+                const double tda45 = tda20*tda44;
+                const double tda46 = e0_elastic_5*tda45;
+                const double tda47 = tda18*tda37;
+                const double tda48 = tda11*tda15;
+                const double tda49 = e0_elastic_5*tda15;
+                const double tda50 = tda18*tda20*tda4;
+                const double tda51 = tda44*tda50;
+                const double tda52 = tda19*tda20;
+                const double tda53 = tda30*tda52;
+                const double tda54 = 1.0/(tda36);
+                const double tda55 = tda20*tda9;
+                const double tda56 = tda10*tda18;
+                const double tda57 = tda11/(tda14*sqrt(tda14));
+                const double tda58 = tda54*tda55 + tda56*tda57;
+                const double tda59 = tda39*tda42;
+                const double tda60 = tda15*(tda31 + tda5*tda59);
+                const double tda61 = tda26 + tda59*tda6;
+                const double tda62 = tda3*tda39;
+                const double tda63 = tda48*tda61;
+                const double tda64 = tda39*tda43;
+                const double tda65 = tda4*tda64;
+                const double tda66 = tda18*tda58;
+                const double tda67 = 1.0/(tda16*sqrt(tda16));
+                const double tda68 = tda6*tda67;
+                const double tda69 = tda11*tda31;
+                const double tda70 = tda55*tda67*tda69;
+                const double tda71 = tda10*tda15;
+                const double tda72 = tda5*tda71;
+                const double tda73 = tda15*tda62;
+                const double tda74 = tda3*tda54;
+                const double tda75 = tda1*tda62;
+                const double tda76 = tda28*tda39;
+                const double tda77 = tda48*tda52;
+                const double Dh0_0 = tda38*(tda1*(tda23 + tda27 + tda7) + tda22*tda30 + tda24*tda3*tda33 + tda25*tda32 + tda33*tda35 + 4.0*tda35);
+                const double Dh0_1 = tda38*(4.0*tda18*tda3*tda43*tda46 + tda32 + tda40*tda42);
+                const double Dh0_2 = tda30*tda47;
+                const double Dh0_3 = tda38*(-tda40*tda48 - tda49*tda51);
+                const double Dh0_4 = tda38*(tda51 + tda53 + tda13*tda15*tda50/(tda0*tda0*sqrt(tda0)));
+                const double Dh0_5 = tda38*(-tda10*tda32 - tda24*tda4*tda49 - tda4*tda46*tda54*tda58 - tda48*tda51 - tda48*tda53);
+                const double Dh1_1 = tda38*(4.0*tda12*tda62/(tda14*tda14*tda14) + tda59*tda61 + tda60);
+                const double Dh1_2 = tda47*tda61;
+                const double Dh1_3 = tda38*(-tda39*tda63 - tda65);
+                const double Dh1_4 = tda38*(tda10*tda65 + tda52*tda61);
+                const double Dh1_5 = tda38*(-tda10*tda60 - tda4*tda57*tda66 - tda52*tda63);
+                const double Dh2_2 = tda37*tda68;
+                const double Dh2_3 = -tda11*tda54*tda68*tda8;
+                const double Dh2_4 = tda20*tda36*tda39*tda6;
+                const double Dh2_5 = tda38*(-tda39*tda72 - tda70);
+                const double Dh3_3 = tda38*(tda73 + tda42*tda6/(tda16*tda16));
+                const double Dh3_4 = tda38*(-tda10*tda73 - tda70);
+                const double Dh3_5 = tda38*(tda10*tda5*tda64 + tda42*tda55*tda68 + tda66*tda74);
+                const double Dh4_4 = tda38*(tda25*tda73 + tda75 + tda76);
+                const double Dh4_5 = tda38*(-tda18*tda45*tda49*tda5 - tda48*tda75 - tda48*tda76 - tda56*tda58*tda74);
+                const double Dh5_5 = tda38*(tda1*tda3*tda59 + tda1*tda34 + tda3*(tda58*tda58) - tda71*(-tda49*tda7 - tda5*tda77) - tda77*(-tda52*tda69 - tda72));
+                const double tdb0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tdb1 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tdb2 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tdb3 = ry0*v_rz0 + ry1*v_rz1 + ry2*v_rz2 + rz0*v_ry0 + rz1*v_ry1 + rz2*v_ry2;
+                const double tdb4 = rx0*v_rz0 + rx1*v_rz1 + rx2*v_rz2 + rz0*v_rx0 + rz1*v_rx1 + rz2*v_rx2;
+                const double tdb5 = rx0*v_ry0 + rx1*v_ry1 + rx2*v_ry2 + ry0*v_rx0 + ry1*v_rx1 + ry2*v_rx2;
+                const double tdb6 = Dh0_0*tdb0 + Dh0_1*tdb1 + Dh0_2*tdb2 + Dh0_3*tdb3 + Dh0_4*tdb4 + Dh0_5*tdb5;
+                const double tdb7 = Dh0_5*tdb0 + Dh1_5*tdb1 + Dh2_5*tdb2 + Dh3_5*tdb3 + Dh4_5*tdb4 + Dh5_5*tdb5;
+                const double tdb8 = Dh0_4*tdb0 + Dh1_4*tdb1 + Dh2_4*tdb2 + Dh3_4*tdb3 + Dh4_4*tdb4 + Dh4_5*tdb5;
+                const double tdb9 = Dh0_1*tdb0 + Dh1_1*tdb1 + Dh1_2*tdb2 + Dh1_3*tdb3 + Dh1_4*tdb4 + Dh1_5*tdb5;
+                const double tdb10 = Dh0_3*tdb0 + Dh1_3*tdb1 + Dh2_3*tdb2 + Dh3_3*tdb3 + Dh3_4*tdb4 + Dh3_5*tdb5;
+                const double tdb11 = Dh0_2*tdb0 + Dh1_2*tdb1 + Dh2_2*tdb2 + Dh2_3*tdb3 + Dh2_4*tdb4 + Dh2_5*tdb5;
+                const double tdb12 = Dh0_0*rx0 + Dh0_4*rz0 + Dh0_5*ry0;
+                const double tdb13 = Dh0_5*rx0 + Dh4_5*rz0 + Dh5_5*ry0;
+                const double tdb14 = Dh0_4*rx0 + Dh4_4*rz0 + Dh4_5*ry0;
+                const double tdb15 = Dh1_5*ry0;
+                const double tdb16 = Dh0_1*rx0 + Dh1_4*rz0 + tdb15;
+                const double tdb17 = Dh3_4*rz0;
+                const double tdb18 = Dh0_3*rx0 + Dh3_5*ry0 + tdb17;
+                const double tdb19 = Dh2_4*rz0;
+                const double tdb20 = Dh0_2*rx0 + Dh2_5*ry0 + tdb19;
+                const double tdb21 = Dh0_0*rx1 + Dh0_4*rz1 + Dh0_5*ry1;
+                const double tdb22 = Dh0_5*rx1 + Dh4_5*rz1 + Dh5_5*ry1;
+                const double tdb23 = Dh0_4*rx1 + Dh4_4*rz1 + Dh4_5*ry1;
+                const double tdb24 = Dh1_5*ry1;
+                const double tdb25 = Dh0_1*rx1 + Dh1_4*rz1 + tdb24;
+                const double tdb26 = Dh3_4*rz1;
+                const double tdb27 = Dh0_3*rx1 + Dh3_5*ry1 + tdb26;
+                const double tdb28 = Dh2_4*rz1;
+                const double tdb29 = Dh0_2*rx1 + Dh2_5*ry1 + tdb28;
+                const double tdb30 = Dh0_5*rx2 + Dh4_5*rz2 + Dh5_5*ry2;
+                const double tdb31 = Dh0_4*rx2 + Dh4_4*rz2 + Dh4_5*ry2;
+                const double tdb32 = Dh1_5*ry2;
+                const double tdb33 = Dh0_1*rx2 + Dh1_4*rz2 + tdb32;
+                const double tdb34 = Dh3_4*rz2;
+                const double tdb35 = Dh0_3*rx2 + Dh3_5*ry2 + tdb34;
+                const double tdb36 = Dh2_4*rz2;
+                const double tdb37 = Dh0_2*rx2 + Dh2_5*ry2 + tdb36;
+                const double tdb38 = Dh3_5*rz0 + Dh5_5*rx0 + tdb15;
+                const double tdb39 = Dh1_1*ry0 + Dh1_3*rz0 + Dh1_5*rx0;
+                const double tdb40 = Dh1_3*ry0 + Dh3_3*rz0 + Dh3_5*rx0;
+                const double tdb41 = Dh1_4*ry0 + Dh4_5*rx0 + tdb17;
+                const double tdb42 = Dh2_3*rz0;
+                const double tdb43 = Dh1_2*ry0 + Dh2_5*rx0 + tdb42;
+                const double tdb44 = Dh3_5*rz1 + Dh5_5*rx1 + tdb24;
+                const double tdb45 = Dh1_1*ry1 + Dh1_3*rz1 + Dh1_5*rx1;
+                const double tdb46 = Dh1_3*ry1 + Dh3_3*rz1 + Dh3_5*rx1;
+                const double tdb47 = Dh1_4*ry1 + Dh4_5*rx1 + tdb26;
+                const double tdb48 = Dh2_3*rz1;
+                const double tdb49 = Dh1_2*ry1 + Dh2_5*rx1 + tdb48;
+                const double tdb50 = Dh1_3*ry2 + Dh3_3*rz2 + Dh3_5*rx2;
+                const double tdb51 = Dh1_4*ry2 + Dh4_5*rx2 + tdb34;
+                const double tdb52 = Dh2_3*rz2;
+                const double tdb53 = Dh1_2*ry2 + Dh2_5*rx2 + tdb52;
+                const double tdb54 = Dh3_4*ry0 + Dh4_4*rx0 + tdb19;
+                const double tdb55 = Dh3_3*ry0 + Dh3_4*rx0 + tdb42;
+                const double tdb56 = Dh2_2*rz0 + Dh2_3*ry0 + Dh2_4*rx0;
+                const double tdb57 = Dh3_4*ry1 + Dh4_4*rx1 + tdb28;
+                const double tdb58 = Dh3_3*ry1 + Dh3_4*rx1 + tdb48;
+                const double tdb59 = Dh2_2*rz1 + Dh2_3*ry1 + Dh2_4*rx1;
+                const double tdb60 = Dh0_0*v_rx0 + Dh0_4*v_rz0 + Dh0_5*v_ry0;
+                const double tdb61 = Dh0_5*v_rx0;
+                const double tdb62 = Dh4_5*v_rz0 + Dh5_5*v_ry0 + tdb61;
+                const double tdb63 = Dh0_4*v_rx0;
+                const double tdb64 = Dh4_4*v_rz0 + Dh4_5*v_ry0 + tdb63;
+                const double tdb65 = Dh0_0*v_rx1 + Dh0_4*v_rz1 + Dh0_5*v_ry1;
+                const double tdb66 = Dh0_5*v_rx1;
+                const double tdb67 = Dh4_5*v_rz1 + Dh5_5*v_ry1 + tdb66;
+                const double tdb68 = Dh0_4*v_rx1;
+                const double tdb69 = Dh4_4*v_rz1 + Dh4_5*v_ry1 + tdb68;
+                const double tdb70 = Dh0_0*v_rx2 + Dh0_4*v_rz2 + Dh0_5*v_ry2;
+                const double tdb71 = Dh0_5*v_rx2;
+                const double tdb72 = Dh4_5*v_rz2 + Dh5_5*v_ry2 + tdb71;
+                const double tdb73 = Dh0_4*v_rx2;
+                const double tdb74 = Dh4_4*v_rz2 + Dh4_5*v_ry2 + tdb73;
+                const double tdb75 = Dh0_1*v_ry0 + Dh0_3*v_rz0 + tdb61;
+                const double tdb76 = Dh1_5*v_ry0;
+                const double tdb77 = Dh3_5*v_rz0 + Dh5_5*v_rx0 + tdb76;
+                const double tdb78 = Dh3_4*v_rz0;
+                const double tdb79 = Dh4_5*v_rx0;
+                const double tdb80 = Dh1_4*v_ry0 + tdb78 + tdb79;
+                const double tdb81 = Dh0_1*v_ry1 + Dh0_3*v_rz1 + tdb66;
+                const double tdb82 = Dh1_5*v_ry1;
+                const double tdb83 = Dh3_5*v_rz1 + Dh5_5*v_rx1 + tdb82;
+                const double tdb84 = Dh3_4*v_rz1;
+                const double tdb85 = Dh4_5*v_rx1;
+                const double tdb86 = Dh1_4*v_ry1 + tdb84 + tdb85;
+                const double tdb87 = Dh0_1*v_ry2 + Dh0_3*v_rz2 + tdb71;
+                const double tdb88 = Dh1_5*v_ry2;
+                const double tdb89 = Dh3_5*v_rz2 + Dh5_5*v_rx2 + tdb88;
+                const double tdb90 = Dh3_4*v_rz2;
+                const double tdb91 = Dh4_5*v_rx2;
+                const double tdb92 = Dh1_4*v_ry2 + tdb90 + tdb91;
+                const double tdb93 = Dh0_2*v_rz0 + Dh0_3*v_ry0 + tdb63;
+                const double tdb94 = Dh3_5*v_ry0;
+                const double tdb95 = Dh2_5*v_rz0 + tdb79 + tdb94;
+                const double tdb96 = Dh2_4*v_rz0;
+                const double tdb97 = Dh3_4*v_ry0 + Dh4_4*v_rx0 + tdb96;
+                const double tdb98 = Dh0_2*v_rz1 + Dh0_3*v_ry1 + tdb68;
+                const double tdb99 = Dh3_5*v_ry1;
+                const double tdb100 = Dh2_5*v_rz1 + tdb85 + tdb99;
+                const double tdb101 = Dh2_4*v_rz1;
+                const double tdb102 = Dh3_4*v_ry1 + Dh4_4*v_rx1 + tdb101;
+                const double tdb103 = Dh0_2*v_rz2 + Dh0_3*v_ry2 + tdb73;
+                const double tdb104 = Dh3_5*v_ry2;
+                const double tdb105 = Dh2_5*v_rz2 + tdb104 + tdb91;
+                const double tdb106 = Dh2_4*v_rz2;
+                const double tdb107 = Dh3_4*v_ry2 + Dh4_4*v_rx2 + tdb106;
+                const double tdb108 = Dh0_1*v_rx0 + Dh1_4*v_rz0 + tdb76;
+                const double tdb109 = Dh0_3*v_rx0 + tdb78 + tdb94;
+                const double tdb110 = Dh0_1*v_rx1 + Dh1_4*v_rz1 + tdb82;
+                const double tdb111 = Dh0_3*v_rx1 + tdb84 + tdb99;
+                const double tdb112 = Dh0_1*v_rx2 + Dh1_4*v_rz2 + tdb88;
+                const double tdb113 = Dh0_3*v_rx2 + tdb104 + tdb90;
+                const double tdb114 = Dh1_1*v_ry0 + Dh1_3*v_rz0 + Dh1_5*v_rx0;
+                const double tdb115 = Dh1_3*v_ry0;
+                const double tdb116 = Dh3_3*v_rz0 + Dh3_5*v_rx0 + tdb115;
+                const double tdb117 = Dh1_1*v_ry1 + Dh1_3*v_rz1 + Dh1_5*v_rx1;
+                const double tdb118 = Dh1_3*v_ry1;
+                const double tdb119 = Dh3_3*v_rz1 + Dh3_5*v_rx1 + tdb118;
+                const double tdb120 = Dh1_1*v_ry2 + Dh1_3*v_rz2 + Dh1_5*v_rx2;
+                const double tdb121 = Dh1_3*v_ry2;
+                const double tdb122 = Dh3_3*v_rz2 + Dh3_5*v_rx2 + tdb121;
+                const double tdb123 = Dh1_2*v_rz0 + Dh1_4*v_rx0 + tdb115;
+                const double tdb124 = Dh2_3*v_rz0;
+                const double tdb125 = Dh3_3*v_ry0 + Dh3_4*v_rx0 + tdb124;
+                const double tdb126 = Dh1_2*v_rz1 + Dh1_4*v_rx1 + tdb118;
+                const double tdb127 = Dh2_3*v_rz1;
+                const double tdb128 = Dh3_3*v_ry1 + Dh3_4*v_rx1 + tdb127;
+                const double tdb129 = Dh1_2*v_rz2 + Dh1_4*v_rx2 + tdb121;
+                const double tdb130 = Dh2_3*v_rz2;
+                const double tdb131 = Dh3_3*v_ry2 + Dh3_4*v_rx2 + tdb130;
+                const double tdb132 = Dh0_2*v_rx0 + Dh2_5*v_ry0 + tdb96;
+                const double tdb133 = Dh0_2*v_rx1 + Dh2_5*v_ry1 + tdb101;
+                const double tdb134 = Dh0_2*v_rx2 + Dh2_5*v_ry2 + tdb106;
+                const double tdb135 = Dh1_2*v_ry0 + Dh2_5*v_rx0 + tdb124;
+                const double tdb136 = Dh1_2*v_ry1 + Dh2_5*v_rx1 + tdb127;
+                const double tdb137 = Dh1_2*v_ry2 + Dh2_5*v_rx2 + tdb130;
+                const double tdb138 = Dh2_2*v_rz0 + Dh2_3*v_ry0 + Dh2_4*v_rx0;
+                const double tdb139 = Dh2_2*v_rz1 + Dh2_3*v_ry1 + Dh2_4*v_rx1;
+                const double tdb140 = Dh2_2*v_rz2 + Dh2_3*v_ry2 + Dh2_4*v_rx2;
+                g[0] = rx0*tdb6 + ry0*tdb7 + rz0*tdb8;
+                g[1] = rx1*tdb6 + ry1*tdb7 + rz1*tdb8;
+                g[2] = rx2*tdb6 + ry2*tdb7 + rz2*tdb8;
+                g[3] = rx0*tdb7 + ry0*tdb9 + rz0*tdb10;
+                g[4] = rx1*tdb7 + ry1*tdb9 + rz1*tdb10;
+                g[5] = rx2*tdb7 + ry2*tdb9 + rz2*tdb10;
+                g[6] = rx0*tdb8 + ry0*tdb10 + rz0*tdb11;
+                g[7] = rx1*tdb8 + ry1*tdb10 + rz1*tdb11;
+                g[8] = rx2*tdb8 + ry2*tdb10 + rz2*tdb11;
+                Hv[0][0] = rx0*tdb12 + ry0*tdb13 + rz0*tdb14;
+                Hv[0][1] = rx1*tdb12 + ry1*tdb13 + rz1*tdb14;
+                Hv[0][2] = rx2*tdb12 + ry2*tdb13 + rz2*tdb14;
+                Hv[0][3] = rx0*tdb13 + ry0*tdb16 + rz0*tdb18;
+                Hv[0][4] = rx1*tdb13 + ry1*tdb16 + rz1*tdb18;
+                Hv[0][5] = rx2*tdb13 + ry2*tdb16 + rz2*tdb18;
+                Hv[0][6] = rx0*tdb14 + ry0*tdb18 + rz0*tdb20;
+                Hv[0][7] = rx1*tdb14 + ry1*tdb18 + rz1*tdb20;
+                Hv[0][8] = rx2*tdb14 + ry2*tdb18 + rz2*tdb20;
+                Hv[1][1] = rx1*tdb21 + ry1*tdb22 + rz1*tdb23;
+                Hv[1][2] = rx2*tdb21 + ry2*tdb22 + rz2*tdb23;
+                Hv[1][3] = rx0*tdb22 + ry0*tdb25 + rz0*tdb27;
+                Hv[1][4] = rx1*tdb22 + ry1*tdb25 + rz1*tdb27;
+                Hv[1][5] = rx2*tdb22 + ry2*tdb25 + rz2*tdb27;
+                Hv[1][6] = rx0*tdb23 + ry0*tdb27 + rz0*tdb29;
+                Hv[1][7] = rx1*tdb23 + ry1*tdb27 + rz1*tdb29;
+                Hv[1][8] = rx2*tdb23 + ry2*tdb27 + rz2*tdb29;
+                Hv[2][2] = rx2*(Dh0_0*rx2 + Dh0_4*rz2 + Dh0_5*ry2) + ry2*tdb30 + rz2*tdb31;
+                Hv[2][3] = rx0*tdb30 + ry0*tdb33 + rz0*tdb35;
+                Hv[2][4] = rx1*tdb30 + ry1*tdb33 + rz1*tdb35;
+                Hv[2][5] = rx2*tdb30 + ry2*tdb33 + rz2*tdb35;
+                Hv[2][6] = rx0*tdb31 + ry0*tdb35 + rz0*tdb37;
+                Hv[2][7] = rx1*tdb31 + ry1*tdb35 + rz1*tdb37;
+                Hv[2][8] = rx2*tdb31 + ry2*tdb35 + rz2*tdb37;
+                Hv[3][3] = rx0*tdb38 + ry0*tdb39 + rz0*tdb40;
+                Hv[3][4] = rx1*tdb38 + ry1*tdb39 + rz1*tdb40;
+                Hv[3][5] = rx2*tdb38 + ry2*tdb39 + rz2*tdb40;
+                Hv[3][6] = rx0*tdb41 + ry0*tdb40 + rz0*tdb43;
+                Hv[3][7] = rx1*tdb41 + ry1*tdb40 + rz1*tdb43;
+                Hv[3][8] = rx2*tdb41 + ry2*tdb40 + rz2*tdb43;
+                Hv[4][4] = rx1*tdb44 + ry1*tdb45 + rz1*tdb46;
+                Hv[4][5] = rx2*tdb44 + ry2*tdb45 + rz2*tdb46;
+                Hv[4][6] = rx0*tdb47 + ry0*tdb46 + rz0*tdb49;
+                Hv[4][7] = rx1*tdb47 + ry1*tdb46 + rz1*tdb49;
+                Hv[4][8] = rx2*tdb47 + ry2*tdb46 + rz2*tdb49;
+                Hv[5][5] = rx2*(Dh3_5*rz2 + Dh5_5*rx2 + tdb32) + ry2*(Dh1_1*ry2 + Dh1_3*rz2 + Dh1_5*rx2) + rz2*tdb50;
+                Hv[5][6] = rx0*tdb51 + ry0*tdb50 + rz0*tdb53;
+                Hv[5][7] = rx1*tdb51 + ry1*tdb50 + rz1*tdb53;
+                Hv[5][8] = rx2*tdb51 + ry2*tdb50 + rz2*tdb53;
+                Hv[6][6] = rx0*tdb54 + ry0*tdb55 + rz0*tdb56;
+                Hv[6][7] = rx1*tdb54 + ry1*tdb55 + rz1*tdb56;
+                Hv[6][8] = rx2*tdb54 + ry2*tdb55 + rz2*tdb56;
+                Hv[7][7] = rx1*tdb57 + ry1*tdb58 + rz1*tdb59;
+                Hv[7][8] = rx2*tdb57 + ry2*tdb58 + rz2*tdb59;
+                Hv[8][8] = rx2*(Dh3_4*ry2 + Dh4_4*rx2 + tdb36) + ry2*(Dh3_3*ry2 + Dh3_4*rx2 + tdb52) + rz2*(Dh2_2*rz2 + Dh2_3*ry2 + Dh2_4*rx2);
+                Hq[0][0] = rx0*tdb60 + ry0*tdb62 + rz0*tdb64 + tdb6;
+                Hq[0][1] = rx0*tdb65 + ry0*tdb67 + rz0*tdb69;
+                Hq[0][2] = rx0*tdb70 + ry0*tdb72 + rz0*tdb74;
+                Hq[0][3] = rx0*tdb75 + ry0*tdb77 + rz0*tdb80 + tdb7;
+                Hq[0][4] = rx0*tdb81 + ry0*tdb83 + rz0*tdb86;
+                Hq[0][5] = rx0*tdb87 + ry0*tdb89 + rz0*tdb92;
+                Hq[0][6] = rx0*tdb93 + ry0*tdb95 + rz0*tdb97 + tdb8;
+                Hq[0][7] = rx0*tdb98 + ry0*tdb100 + rz0*tdb102;
+                Hq[0][8] = rx0*tdb103 + ry0*tdb105 + rz0*tdb107;
+                Hq[1][0] = rx1*tdb60 + ry1*tdb62 + rz1*tdb64;
+                Hq[1][1] = rx1*tdb65 + ry1*tdb67 + rz1*tdb69 + tdb6;
+                Hq[1][2] = rx1*tdb70 + ry1*tdb72 + rz1*tdb74;
+                Hq[1][3] = rx1*tdb75 + ry1*tdb77 + rz1*tdb80;
+                Hq[1][4] = rx1*tdb81 + ry1*tdb83 + rz1*tdb86 + tdb7;
+                Hq[1][5] = rx1*tdb87 + ry1*tdb89 + rz1*tdb92;
+                Hq[1][6] = rx1*tdb93 + ry1*tdb95 + rz1*tdb97;
+                Hq[1][7] = rx1*tdb98 + ry1*tdb100 + rz1*tdb102 + tdb8;
+                Hq[1][8] = rx1*tdb103 + ry1*tdb105 + rz1*tdb107;
+                Hq[2][0] = rx2*tdb60 + ry2*tdb62 + rz2*tdb64;
+                Hq[2][1] = rx2*tdb65 + ry2*tdb67 + rz2*tdb69;
+                Hq[2][2] = rx2*tdb70 + ry2*tdb72 + rz2*tdb74 + tdb6;
+                Hq[2][3] = rx2*tdb75 + ry2*tdb77 + rz2*tdb80;
+                Hq[2][4] = rx2*tdb81 + ry2*tdb83 + rz2*tdb86;
+                Hq[2][5] = rx2*tdb87 + ry2*tdb89 + rz2*tdb92 + tdb7;
+                Hq[2][6] = rx2*tdb93 + ry2*tdb95 + rz2*tdb97;
+                Hq[2][7] = rx2*tdb98 + ry2*tdb100 + rz2*tdb102;
+                Hq[2][8] = rx2*tdb103 + ry2*tdb105 + rz2*tdb107 + tdb8;
+                Hq[3][0] = rx0*tdb62 + ry0*tdb108 + rz0*tdb109 + tdb7;
+                Hq[3][1] = rx0*tdb67 + ry0*tdb110 + rz0*tdb111;
+                Hq[3][2] = rx0*tdb72 + ry0*tdb112 + rz0*tdb113;
+                Hq[3][3] = rx0*tdb77 + ry0*tdb114 + rz0*tdb116 + tdb9;
+                Hq[3][4] = rx0*tdb83 + ry0*tdb117 + rz0*tdb119;
+                Hq[3][5] = rx0*tdb89 + ry0*tdb120 + rz0*tdb122;
+                Hq[3][6] = rx0*tdb95 + ry0*tdb123 + rz0*tdb125 + tdb10;
+                Hq[3][7] = rx0*tdb100 + ry0*tdb126 + rz0*tdb128;
+                Hq[3][8] = rx0*tdb105 + ry0*tdb129 + rz0*tdb131;
+                Hq[4][0] = rx1*tdb62 + ry1*tdb108 + rz1*tdb109;
+                Hq[4][1] = rx1*tdb67 + ry1*tdb110 + rz1*tdb111 + tdb7;
+                Hq[4][2] = rx1*tdb72 + ry1*tdb112 + rz1*tdb113;
+                Hq[4][3] = rx1*tdb77 + ry1*tdb114 + rz1*tdb116;
+                Hq[4][4] = rx1*tdb83 + ry1*tdb117 + rz1*tdb119 + tdb9;
+                Hq[4][5] = rx1*tdb89 + ry1*tdb120 + rz1*tdb122;
+                Hq[4][6] = rx1*tdb95 + ry1*tdb123 + rz1*tdb125;
+                Hq[4][7] = rx1*tdb100 + ry1*tdb126 + rz1*tdb128 + tdb10;
+                Hq[4][8] = rx1*tdb105 + ry1*tdb129 + rz1*tdb131;
+                Hq[5][0] = rx2*tdb62 + ry2*tdb108 + rz2*tdb109;
+                Hq[5][1] = rx2*tdb67 + ry2*tdb110 + rz2*tdb111;
+                Hq[5][2] = rx2*tdb72 + ry2*tdb112 + rz2*tdb113 + tdb7;
+                Hq[5][3] = rx2*tdb77 + ry2*tdb114 + rz2*tdb116;
+                Hq[5][4] = rx2*tdb83 + ry2*tdb117 + rz2*tdb119;
+                Hq[5][5] = rx2*tdb89 + ry2*tdb120 + rz2*tdb122 + tdb9;
+                Hq[5][6] = rx2*tdb95 + ry2*tdb123 + rz2*tdb125;
+                Hq[5][7] = rx2*tdb100 + ry2*tdb126 + rz2*tdb128;
+                Hq[5][8] = rx2*tdb105 + ry2*tdb129 + rz2*tdb131 + tdb10;
+                Hq[6][0] = rx0*tdb64 + ry0*tdb109 + rz0*tdb132 + tdb8;
+                Hq[6][1] = rx0*tdb69 + ry0*tdb111 + rz0*tdb133;
+                Hq[6][2] = rx0*tdb74 + ry0*tdb113 + rz0*tdb134;
+                Hq[6][3] = rx0*tdb80 + ry0*tdb116 + rz0*tdb135 + tdb10;
+                Hq[6][4] = rx0*tdb86 + ry0*tdb119 + rz0*tdb136;
+                Hq[6][5] = rx0*tdb92 + ry0*tdb122 + rz0*tdb137;
+                Hq[6][6] = rx0*tdb97 + ry0*tdb125 + rz0*tdb138 + tdb11;
+                Hq[6][7] = rx0*tdb102 + ry0*tdb128 + rz0*tdb139;
+                Hq[6][8] = rx0*tdb107 + ry0*tdb131 + rz0*tdb140;
+                Hq[7][0] = rx1*tdb64 + ry1*tdb109 + rz1*tdb132;
+                Hq[7][1] = rx1*tdb69 + ry1*tdb111 + rz1*tdb133 + tdb8;
+                Hq[7][2] = rx1*tdb74 + ry1*tdb113 + rz1*tdb134;
+                Hq[7][3] = rx1*tdb80 + ry1*tdb116 + rz1*tdb135;
+                Hq[7][4] = rx1*tdb86 + ry1*tdb119 + rz1*tdb136 + tdb10;
+                Hq[7][5] = rx1*tdb92 + ry1*tdb122 + rz1*tdb137;
+                Hq[7][6] = rx1*tdb97 + ry1*tdb125 + rz1*tdb138;
+                Hq[7][7] = rx1*tdb102 + ry1*tdb128 + rz1*tdb139 + tdb11;
+                Hq[7][8] = rx1*tdb107 + ry1*tdb131 + rz1*tdb140;
+                Hq[8][0] = rx2*tdb64 + ry2*tdb109 + rz2*tdb132;
+                Hq[8][1] = rx2*tdb69 + ry2*tdb111 + rz2*tdb133;
+                Hq[8][2] = rx2*tdb74 + ry2*tdb113 + rz2*tdb134 + tdb8;
+                Hq[8][3] = rx2*tdb80 + ry2*tdb116 + rz2*tdb135;
+                Hq[8][4] = rx2*tdb86 + ry2*tdb119 + rz2*tdb136;
+                Hq[8][5] = rx2*tdb92 + ry2*tdb122 + rz2*tdb137 + tdb10;
+                Hq[8][6] = rx2*tdb97 + ry2*tdb125 + rz2*tdb138;
+                Hq[8][7] = rx2*tdb102 + ry2*tdb128 + rz2*tdb139;
+                Hq[8][8] = rx2*tdb107 + ry2*tdb131 + rz2*tdb140 + tdb11;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][8], tv[3][8];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 8; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 8; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 24;
+                            double *restrict rv = Dve + (i * 3 + k) * 24;
+                            for (int j = 0; j < 8; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

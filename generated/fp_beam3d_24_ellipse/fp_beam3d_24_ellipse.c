@@ -30,7 +30,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: 5cea1b765a61be8e4c943e08afb6d8f7088e2a77dc5175e8e263fe57bb19924e
+ * Spec hash: 9b04cd725c176648b1949022d5bd42510aa7b147dd9a2a89dbec1f50ec8b9272
  */
 #include <math.h>
 #include <string.h>
@@ -1617,6 +1617,872 @@ void fp_beam3d_24_ellipse_stress(int n, int npts, const double *restrict xi, con
                     o[14] = de2;
                     o[17] = sig[2];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][2]: α_t per element
+ * (elastic, poisson), a time. D = ∂Ψ/∂v (the damping force, D[n][24]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void fp_beam3d_24_ellipse_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 24;
+        const double *restrict e0e = e0 + (long)el * 81;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 24;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 24;
+        memset(De, 0, sizeof(double) * 24);
+        double Pe = 0.0;
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × the 4-point rule at 1/√2 of the semi-axes in the elliptic section (exact to degree 3 across) (exact to degree 5 in x) */
+        {
+            double B[12][3][8], wJ[12];
+            fp_beam3d_24_ellipse_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+                (void)e0_elastic_4;
+                (void)e0_elastic_5;
+
+                double g[9];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = (0.5)*P_E;
+                const double tda2 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tda3 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tda4 = rx0*v_ry0 + rx1*v_ry1 + rx2*v_ry2 + ry0*v_rx0 + ry1*v_rx1 + ry2*v_rx2;
+                const double tda5 = 1.0/((2.0*P_nu + 2.0));
+                const double tda6 = tda1*tda5;
+                const double tda7 = rx0*v_rz0 + rx1*v_rz1 + rx2*v_rz2 + rz0*v_rx0 + rz1*v_rx1 + rz2*v_rx2;
+                const double tda8 = ry0*v_rz0 + ry1*v_rz1 + ry2*v_rz2 + rz0*v_ry0 + rz1*v_ry1 + rz2*v_ry2;
+                const double tda9 = P_E*tda0;
+                const double tda10 = P_E*tda5;
+                const double tda11 = tda10*tda4;
+                const double tda12 = tda10*tda7;
+                const double tda13 = P_E*tda2;
+                const double tda14 = tda10*tda8;
+                const double tda15 = P_E*tda3;
+                const double Pqp = (tda0*tda0)*tda1 + tda1*(tda2*tda2) + tda1*(tda3*tda3) + (tda4*tda4)*tda6 + tda6*(tda7*tda7) + tda6*(tda8*tda8);
+                g[0] = rx0*tda9 + ry0*tda11 + rz0*tda12;
+                g[1] = rx1*tda9 + ry1*tda11 + rz1*tda12;
+                g[2] = rx2*tda9 + ry2*tda11 + rz2*tda12;
+                g[3] = rx0*tda11 + ry0*tda13 + rz0*tda14;
+                g[4] = rx1*tda11 + ry1*tda13 + rz1*tda14;
+                g[5] = rx2*tda11 + ry2*tda13 + rz2*tda14;
+                g[6] = rx0*tda12 + ry0*tda14 + rz0*tda15;
+                g[7] = rx1*tda12 + ry1*tda14 + rz1*tda15;
+                g[8] = rx2*tda12 + ry2*tda14 + rz2*tda15;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        /* poisson: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz); 3-point Gauss–Legendre along the axis × 1 point (the centre) in the elliptic section (exact to degree 1 across) (exact to degree 5 in x) */
+        {
+            double B[3][3][8], wJ[3];
+            fp_beam3d_24_ellipse_tables_poisson(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_poisson_0 = e0e[72 + p * 3 + 0];
+                const double e0_poisson_1 = e0e[72 + p * 3 + 1];
+                const double e0_poisson_2 = e0e[72 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_poisson_0;
+                (void)e0_poisson_1;
+                (void)e0_poisson_2;
+
+                double g[9];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = P_E*tda0;
+                const double tda2 = 2.0*(P_nu*P_nu);
+                const double tda3 = tda2/(P_nu + tda2 - 1.0);
+                const double tda4 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tda5 = P_E*tda4;
+                const double tda6 = P_nu/((P_nu + 1.0)*(2.0*P_nu - 1.0));
+                const double tda7 = tda5*tda6;
+                const double tda8 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tda9 = P_E*tda8;
+                const double tda10 = tda6*tda9;
+                const double tda11 = -tda1*tda3 - tda10 - tda7;
+                const double tda12 = tda1*tda6;
+                const double tda13 = -tda10 - tda12 - tda3*tda5;
+                const double tda14 = -tda12 - tda3*tda9 - tda7;
+                const double Pqp = (0.5)*tda0*tda11 + (0.5)*tda13*tda4 + (0.5)*tda14*tda8;
+                g[0] = rx0*tda11;
+                g[1] = rx1*tda11;
+                g[2] = rx2*tda11;
+                g[3] = ry0*tda13;
+                g[4] = ry1*tda13;
+                g[5] = ry2*tda13;
+                g[6] = rz0*tda14;
+                g[7] = rz1*tda14;
+                g[8] = rz2*tda14;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as fp_beam3d_24_ellipse_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][24][24], row-major. */
+void fp_beam3d_24_ellipse_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 24;
+        const double *restrict e0e = e0 + (long)el * 81;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 24;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 24;
+        double *restrict Dqe = Dq + (long)el * 576;
+        double *restrict Dve = Dv + (long)el * 576;
+        memset(De, 0, sizeof(double) * 24);
+        memset(Dqe, 0, sizeof(double) * 576);
+        memset(Dve, 0, sizeof(double) * 576);
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × the 4-point rule at 1/√2 of the semi-axes in the elliptic section (exact to degree 3 across) (exact to degree 5 in x) */
+        {
+            double B[12][3][8], wJ[12];
+            fp_beam3d_24_ellipse_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+                (void)e0_elastic_4;
+                (void)e0_elastic_5;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = rx2*v_rx2;
+                const double tda3 = P_E*(tda0 + tda1 + tda2);
+                const double tda4 = P_E*ry0;
+                const double tda5 = 1.0/((2.0*P_nu + 2.0));
+                const double tda6 = rx0*v_ry0;
+                const double tda7 = rx1*v_ry1;
+                const double tda8 = rx2*v_ry2;
+                const double tda9 = ry0*v_rx0;
+                const double tda10 = ry1*v_rx1;
+                const double tda11 = ry2*v_rx2;
+                const double tda12 = tda10 + tda11 + tda6 + tda7 + tda8 + tda9;
+                const double tda13 = tda12*tda5;
+                const double tda14 = P_E*rz0;
+                const double tda15 = rx0*v_rz0;
+                const double tda16 = rx1*v_rz1;
+                const double tda17 = rx2*v_rz2;
+                const double tda18 = rz0*v_rx0;
+                const double tda19 = rz1*v_rx1;
+                const double tda20 = rz2*v_rx2;
+                const double tda21 = tda15 + tda16 + tda17 + tda18 + tda19 + tda20;
+                const double tda22 = tda21*tda5;
+                const double tda23 = P_E*ry1;
+                const double tda24 = P_E*rz1;
+                const double tda25 = P_E*tda5;
+                const double tda26 = tda12*tda25;
+                const double tda27 = tda21*tda25;
+                const double tda28 = ry0*v_ry0;
+                const double tda29 = ry1*v_ry1;
+                const double tda30 = ry2*v_ry2;
+                const double tda31 = P_E*(tda28 + tda29 + tda30);
+                const double tda32 = P_E*rx0;
+                const double tda33 = ry0*v_rz0;
+                const double tda34 = ry1*v_rz1;
+                const double tda35 = ry2*v_rz2;
+                const double tda36 = rz0*v_ry0;
+                const double tda37 = rz1*v_ry1;
+                const double tda38 = rz2*v_ry2;
+                const double tda39 = tda33 + tda34 + tda35 + tda36 + tda37 + tda38;
+                const double tda40 = tda39*tda5;
+                const double tda41 = P_E*rx1;
+                const double tda42 = tda25*tda39;
+                const double tda43 = rz0*v_rz0;
+                const double tda44 = rz1*v_rz1;
+                const double tda45 = rz2*v_rz2;
+                const double tda46 = P_E*(tda43 + tda44 + tda45);
+                const double tda47 = P_E*(rx0*rx0);
+                const double tda48 = P_E*(ry0*ry0);
+                const double tda49 = tda48*tda5;
+                const double tda50 = P_E*(rz0*rz0);
+                const double tda51 = tda5*tda50;
+                const double tda52 = rx1*tda32;
+                const double tda53 = ry1*tda4;
+                const double tda54 = tda5*tda53;
+                const double tda55 = rz1*tda14;
+                const double tda56 = tda5*tda55;
+                const double tda57 = rx2*tda32;
+                const double tda58 = ry2*tda4;
+                const double tda59 = tda5*tda58;
+                const double tda60 = rz2*tda14;
+                const double tda61 = tda5*tda60;
+                const double tda62 = ry0*tda5;
+                const double tda63 = rx2*tda5;
+                const double tda64 = rz0*tda5;
+                const double tda65 = P_E*(rx1*rx1);
+                const double tda66 = P_E*(ry1*ry1);
+                const double tda67 = tda5*tda66;
+                const double tda68 = P_E*(rz1*rz1);
+                const double tda69 = tda5*tda68;
+                const double tda70 = rx2*tda41;
+                const double tda71 = ry2*tda23;
+                const double tda72 = tda5*tda71;
+                const double tda73 = rz2*tda24;
+                const double tda74 = tda5*tda73;
+                const double tda75 = ry1*tda5;
+                const double tda76 = rz1*tda5;
+                const double tda77 = P_E*(rx2*rx2);
+                const double tda78 = P_E*(ry2*ry2);
+                const double tda79 = tda5*tda78;
+                const double tda80 = P_E*(rz2*rz2);
+                const double tda81 = tda5*tda80;
+                const double tda82 = ry2*tda5;
+                const double tda83 = rx2*tda25;
+                const double tda84 = rz2*tda5;
+                const double tda85 = tda47*tda5;
+                const double tda86 = tda5*tda52;
+                const double tda87 = tda5*tda57;
+                const double tda88 = tda5*tda65;
+                const double tda89 = tda5*tda70;
+                const double tda90 = tda5*tda77;
+                const double tda91 = ry2*tda25;
+                const double tda92 = P_E*tda0;
+                const double tda93 = tda25*tda28;
+                const double tda94 = tda25*tda43;
+                const double tda95 = tda32*v_rx1;
+                const double tda96 = tda4*v_ry1;
+                const double tda97 = tda5*tda96;
+                const double tda98 = tda14*v_rz1;
+                const double tda99 = tda5*tda98;
+                const double tda100 = tda32*v_rx2;
+                const double tda101 = tda4*v_ry2;
+                const double tda102 = tda101*tda5;
+                const double tda103 = tda14*v_rz2;
+                const double tda104 = tda103*tda5;
+                const double tda105 = tda4*tda5;
+                const double tda106 = tda14*tda5;
+                const double tda107 = tda41*v_rx0;
+                const double tda108 = tda23*v_ry0;
+                const double tda109 = tda108*tda5;
+                const double tda110 = tda24*v_rz0;
+                const double tda111 = tda110*tda5;
+                const double tda112 = tda25*tda29;
+                const double tda113 = tda25*tda44;
+                const double tda114 = tda41*v_rx2;
+                const double tda115 = tda23*v_ry2;
+                const double tda116 = tda115*tda5;
+                const double tda117 = tda24*v_rz2;
+                const double tda118 = tda117*tda5;
+                const double tda119 = tda23*tda5;
+                const double tda120 = tda24*tda5;
+                const double tda121 = P_E*rx2;
+                const double tda122 = tda91*v_ry0;
+                const double tda123 = rz2*tda25;
+                const double tda124 = tda123*v_rz0;
+                const double tda125 = tda91*v_ry1;
+                const double tda126 = tda123*v_rz1;
+                const double tda127 = tda25*tda30;
+                const double tda128 = tda25*tda45;
+                const double tda129 = tda32*tda5;
+                const double tda130 = tda5*tda92;
+                const double tda131 = tda5*tda95;
+                const double tda132 = tda100*tda5;
+                const double tda133 = tda41*tda5;
+                const double tda134 = tda107*tda5;
+                const double tda135 = tda1*tda25;
+                const double tda136 = tda114*tda5;
+                const double tda137 = P_E*ry2;
+                const double tda138 = tda83*v_rx0;
+                const double tda139 = tda83*v_rx1;
+                const double tda140 = tda2*tda25;
+                const double tda141 = P_E*rz2;
+                g[0] = rx0*tda3 + tda13*tda4 + tda14*tda22;
+                g[1] = rx1*tda3 + tda13*tda23 + tda22*tda24;
+                g[2] = rx2*tda3 + ry2*tda26 + rz2*tda27;
+                g[3] = ry0*tda31 + tda13*tda32 + tda14*tda40;
+                g[4] = ry1*tda31 + tda13*tda41 + tda24*tda40;
+                g[5] = rx2*tda26 + ry2*tda31 + rz2*tda42;
+                g[6] = rz0*tda46 + tda22*tda32 + tda4*tda40;
+                g[7] = rz1*tda46 + tda22*tda41 + tda23*tda40;
+                g[8] = rx2*tda27 + ry2*tda42 + rz2*tda46;
+                Hv[0][0] = tda47 + tda49 + tda51;
+                Hv[0][1] = tda52 + tda54 + tda56;
+                Hv[0][2] = tda57 + tda59 + tda61;
+                Hv[0][3] = tda32*tda62;
+                Hv[0][4] = tda41*tda62;
+                Hv[0][5] = tda4*tda63;
+                Hv[0][6] = tda32*tda64;
+                Hv[0][7] = tda41*tda64;
+                Hv[0][8] = tda14*tda63;
+                Hv[1][1] = tda65 + tda67 + tda69;
+                Hv[1][2] = tda70 + tda72 + tda74;
+                Hv[1][3] = tda32*tda75;
+                Hv[1][4] = tda41*tda75;
+                Hv[1][5] = tda23*tda63;
+                Hv[1][6] = tda32*tda76;
+                Hv[1][7] = tda41*tda76;
+                Hv[1][8] = tda24*tda63;
+                Hv[2][2] = tda77 + tda79 + tda81;
+                Hv[2][3] = tda32*tda82;
+                Hv[2][4] = tda41*tda82;
+                Hv[2][5] = ry2*tda83;
+                Hv[2][6] = tda32*tda84;
+                Hv[2][7] = tda41*tda84;
+                Hv[2][8] = rz2*tda83;
+                Hv[3][3] = tda48 + tda51 + tda85;
+                Hv[3][4] = tda53 + tda56 + tda86;
+                Hv[3][5] = tda58 + tda61 + tda87;
+                Hv[3][6] = tda4*tda64;
+                Hv[3][7] = tda23*tda64;
+                Hv[3][8] = tda14*tda82;
+                Hv[4][4] = tda66 + tda69 + tda88;
+                Hv[4][5] = tda71 + tda74 + tda89;
+                Hv[4][6] = tda4*tda76;
+                Hv[4][7] = tda23*tda76;
+                Hv[4][8] = tda24*tda82;
+                Hv[5][5] = tda78 + tda81 + tda90;
+                Hv[5][6] = tda4*tda84;
+                Hv[5][7] = tda23*tda84;
+                Hv[5][8] = rz2*tda91;
+                Hv[6][6] = tda49 + tda50 + tda85;
+                Hv[6][7] = tda54 + tda55 + tda86;
+                Hv[6][8] = tda59 + tda60 + tda87;
+                Hv[7][7] = tda67 + tda68 + tda88;
+                Hv[7][8] = tda72 + tda73 + tda89;
+                Hv[8][8] = tda79 + tda80 + tda90;
+                Hq[0][0] = tda3 + tda92 + tda93 + tda94;
+                Hq[0][1] = tda95 + tda97 + tda99;
+                Hq[0][2] = tda100 + tda102 + tda104;
+                Hq[0][3] = tda25*tda9 + tda26;
+                Hq[0][4] = tda105*v_rx1;
+                Hq[0][5] = tda105*v_rx2;
+                Hq[0][6] = tda18*tda25 + tda27;
+                Hq[0][7] = tda106*v_rx1;
+                Hq[0][8] = tda106*v_rx2;
+                Hq[1][0] = tda107 + tda109 + tda111;
+                Hq[1][1] = P_E*tda1 + tda112 + tda113 + tda3;
+                Hq[1][2] = tda114 + tda116 + tda118;
+                Hq[1][3] = tda119*v_rx0;
+                Hq[1][4] = tda10*tda25 + tda26;
+                Hq[1][5] = tda119*v_rx2;
+                Hq[1][6] = tda120*v_rx0;
+                Hq[1][7] = tda19*tda25 + tda27;
+                Hq[1][8] = tda120*v_rx2;
+                Hq[2][0] = tda121*v_rx0 + tda122 + tda124;
+                Hq[2][1] = tda121*v_rx1 + tda125 + tda126;
+                Hq[2][2] = P_E*tda2 + tda127 + tda128 + tda3;
+                Hq[2][3] = tda91*v_rx0;
+                Hq[2][4] = tda91*v_rx1;
+                Hq[2][5] = tda11*tda25 + tda26;
+                Hq[2][6] = tda123*v_rx0;
+                Hq[2][7] = tda123*v_rx1;
+                Hq[2][8] = tda20*tda25 + tda27;
+                Hq[3][0] = tda25*tda6 + tda26;
+                Hq[3][1] = tda129*v_ry1;
+                Hq[3][2] = tda129*v_ry2;
+                Hq[3][3] = P_E*tda28 + tda130 + tda31 + tda94;
+                Hq[3][4] = tda131 + tda96 + tda99;
+                Hq[3][5] = tda101 + tda104 + tda132;
+                Hq[3][6] = tda25*tda36 + tda42;
+                Hq[3][7] = tda106*v_ry1;
+                Hq[3][8] = tda106*v_ry2;
+                Hq[4][0] = tda133*v_ry0;
+                Hq[4][1] = tda25*tda7 + tda26;
+                Hq[4][2] = tda133*v_ry2;
+                Hq[4][3] = tda108 + tda111 + tda134;
+                Hq[4][4] = P_E*tda29 + tda113 + tda135 + tda31;
+                Hq[4][5] = tda115 + tda118 + tda136;
+                Hq[4][6] = tda120*v_ry0;
+                Hq[4][7] = tda25*tda37 + tda42;
+                Hq[4][8] = tda120*v_ry2;
+                Hq[5][0] = tda83*v_ry0;
+                Hq[5][1] = tda83*v_ry1;
+                Hq[5][2] = tda25*tda8 + tda26;
+                Hq[5][3] = tda124 + tda137*v_ry0 + tda138;
+                Hq[5][4] = tda126 + tda137*v_ry1 + tda139;
+                Hq[5][5] = P_E*tda30 + tda128 + tda140 + tda31;
+                Hq[5][6] = tda123*v_ry0;
+                Hq[5][7] = tda123*v_ry1;
+                Hq[5][8] = tda25*tda38 + tda42;
+                Hq[6][0] = tda15*tda25 + tda27;
+                Hq[6][1] = tda129*v_rz1;
+                Hq[6][2] = tda129*v_rz2;
+                Hq[6][3] = tda25*tda33 + tda42;
+                Hq[6][4] = tda105*v_rz1;
+                Hq[6][5] = tda105*v_rz2;
+                Hq[6][6] = P_E*tda43 + tda130 + tda46 + tda93;
+                Hq[6][7] = tda131 + tda97 + tda98;
+                Hq[6][8] = tda102 + tda103 + tda132;
+                Hq[7][0] = tda133*v_rz0;
+                Hq[7][1] = tda16*tda25 + tda27;
+                Hq[7][2] = tda133*v_rz2;
+                Hq[7][3] = tda119*v_rz0;
+                Hq[7][4] = tda25*tda34 + tda42;
+                Hq[7][5] = tda119*v_rz2;
+                Hq[7][6] = tda109 + tda110 + tda134;
+                Hq[7][7] = P_E*tda44 + tda112 + tda135 + tda46;
+                Hq[7][8] = tda116 + tda117 + tda136;
+                Hq[8][0] = tda83*v_rz0;
+                Hq[8][1] = tda83*v_rz1;
+                Hq[8][2] = tda17*tda25 + tda27;
+                Hq[8][3] = tda91*v_rz0;
+                Hq[8][4] = tda91*v_rz1;
+                Hq[8][5] = tda25*tda35 + tda42;
+                Hq[8][6] = tda122 + tda138 + tda141*v_rz0;
+                Hq[8][7] = tda125 + tda139 + tda141*v_rz1;
+                Hq[8][8] = P_E*tda45 + tda127 + tda140 + tda46;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][8], tv[3][8];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 8; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 8; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 24;
+                            double *restrict rv = Dve + (i * 3 + k) * 24;
+                            for (int j = 0; j < 8; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* poisson: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz); 3-point Gauss–Legendre along the axis × 1 point (the centre) in the elliptic section (exact to degree 1 across) (exact to degree 5 in x) */
+        {
+            double B[3][3][8], wJ[3];
+            fp_beam3d_24_ellipse_tables_poisson(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_poisson_0 = e0e[72 + p * 3 + 0];
+                const double e0_poisson_1 = e0e[72 + p * 3 + 1];
+                const double e0_poisson_2 = e0e[72 + p * 3 + 2];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 8; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_poisson_0;
+                (void)e0_poisson_1;
+                (void)e0_poisson_2;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = rx2*v_rx2;
+                const double tda3 = P_E*(tda0 + tda1 + tda2);
+                const double tda4 = 2.0*(P_nu*P_nu);
+                const double tda5 = tda4/(P_nu + tda4 - 1.0);
+                const double tda6 = ry0*v_ry0;
+                const double tda7 = ry1*v_ry1;
+                const double tda8 = ry2*v_ry2;
+                const double tda9 = P_E*(tda6 + tda7 + tda8);
+                const double tda10 = P_nu/((P_nu + 1.0)*(2.0*P_nu - 1.0));
+                const double tda11 = tda10*tda9;
+                const double tda12 = rz0*v_rz0;
+                const double tda13 = rz1*v_rz1;
+                const double tda14 = rz2*v_rz2;
+                const double tda15 = P_E*(tda12 + tda13 + tda14);
+                const double tda16 = tda10*tda15;
+                const double tda17 = tda11 + tda16 + tda3*tda5;
+                const double tda18 = -tda17;
+                const double tda19 = tda10*tda3;
+                const double tda20 = tda16 + tda19 + tda5*tda9;
+                const double tda21 = -tda20;
+                const double tda22 = tda11 + tda15*tda5 + tda19;
+                const double tda23 = -tda22;
+                const double tda24 = P_E*tda5;
+                const double tda25 = rx0*tda24;
+                const double tda26 = P_E*tda10;
+                const double tda27 = rx0*tda26;
+                const double tda28 = rx1*tda24;
+                const double tda29 = rx1*tda26;
+                const double tda30 = rx2*tda26;
+                const double tda31 = ry0*tda24;
+                const double tda32 = ry0*tda26;
+                const double tda33 = ry1*tda24;
+                const double tda34 = ry1*tda26;
+                const double tda35 = ry2*tda26;
+                const double tda36 = rz0*tda24;
+                const double tda37 = rz1*tda24;
+                const double tda38 = rx2*tda24;
+                const double tda39 = ry2*tda24;
+                const double tda40 = rz0*tda26;
+                const double tda41 = rz1*tda26;
+                const double tda42 = rz2*tda26;
+                const double tda43 = rz2*tda24;
+                g[0] = rx0*tda18;
+                g[1] = rx1*tda18;
+                g[2] = rx2*tda18;
+                g[3] = ry0*tda21;
+                g[4] = ry1*tda21;
+                g[5] = ry2*tda21;
+                g[6] = rz0*tda23;
+                g[7] = rz1*tda23;
+                g[8] = rz2*tda23;
+                Hv[0][0] = -(rx0*rx0)*tda24;
+                Hv[0][1] = -rx1*tda25;
+                Hv[0][2] = -rx2*tda25;
+                Hv[0][3] = -ry0*tda27;
+                Hv[0][4] = -ry1*tda27;
+                Hv[0][5] = -ry2*tda27;
+                Hv[0][6] = -rz0*tda27;
+                Hv[0][7] = -rz1*tda27;
+                Hv[0][8] = -rz2*tda27;
+                Hv[1][1] = -(rx1*rx1)*tda24;
+                Hv[1][2] = -rx2*tda28;
+                Hv[1][3] = -ry0*tda29;
+                Hv[1][4] = -ry1*tda29;
+                Hv[1][5] = -ry2*tda29;
+                Hv[1][6] = -rz0*tda29;
+                Hv[1][7] = -rz1*tda29;
+                Hv[1][8] = -rz2*tda29;
+                Hv[2][2] = -(rx2*rx2)*tda24;
+                Hv[2][3] = -ry0*tda30;
+                Hv[2][4] = -ry1*tda30;
+                Hv[2][5] = -ry2*tda30;
+                Hv[2][6] = -rz0*tda30;
+                Hv[2][7] = -rz1*tda30;
+                Hv[2][8] = -rz2*tda30;
+                Hv[3][3] = -(ry0*ry0)*tda24;
+                Hv[3][4] = -ry1*tda31;
+                Hv[3][5] = -ry2*tda31;
+                Hv[3][6] = -rz0*tda32;
+                Hv[3][7] = -rz1*tda32;
+                Hv[3][8] = -rz2*tda32;
+                Hv[4][4] = -(ry1*ry1)*tda24;
+                Hv[4][5] = -ry2*tda33;
+                Hv[4][6] = -rz0*tda34;
+                Hv[4][7] = -rz1*tda34;
+                Hv[4][8] = -rz2*tda34;
+                Hv[5][5] = -(ry2*ry2)*tda24;
+                Hv[5][6] = -rz0*tda35;
+                Hv[5][7] = -rz1*tda35;
+                Hv[5][8] = -rz2*tda35;
+                Hv[6][6] = -(rz0*rz0)*tda24;
+                Hv[6][7] = -rz1*tda36;
+                Hv[6][8] = -rz2*tda36;
+                Hv[7][7] = -(rz1*rz1)*tda24;
+                Hv[7][8] = -rz2*tda37;
+                Hv[8][8] = -(rz2*rz2)*tda24;
+                Hq[0][0] = -tda0*tda24 - tda17;
+                Hq[0][1] = -tda25*v_rx1;
+                Hq[0][2] = -tda25*v_rx2;
+                Hq[0][3] = -tda27*v_ry0;
+                Hq[0][4] = -tda27*v_ry1;
+                Hq[0][5] = -tda27*v_ry2;
+                Hq[0][6] = -tda27*v_rz0;
+                Hq[0][7] = -tda27*v_rz1;
+                Hq[0][8] = -tda27*v_rz2;
+                Hq[1][0] = -tda28*v_rx0;
+                Hq[1][1] = -tda1*tda24 - tda17;
+                Hq[1][2] = -tda28*v_rx2;
+                Hq[1][3] = -tda29*v_ry0;
+                Hq[1][4] = -tda29*v_ry1;
+                Hq[1][5] = -tda29*v_ry2;
+                Hq[1][6] = -tda29*v_rz0;
+                Hq[1][7] = -tda29*v_rz1;
+                Hq[1][8] = -tda29*v_rz2;
+                Hq[2][0] = -tda38*v_rx0;
+                Hq[2][1] = -tda38*v_rx1;
+                Hq[2][2] = -tda17 - tda2*tda24;
+                Hq[2][3] = -tda30*v_ry0;
+                Hq[2][4] = -tda30*v_ry1;
+                Hq[2][5] = -tda30*v_ry2;
+                Hq[2][6] = -tda30*v_rz0;
+                Hq[2][7] = -tda30*v_rz1;
+                Hq[2][8] = -tda30*v_rz2;
+                Hq[3][0] = -tda32*v_rx0;
+                Hq[3][1] = -tda32*v_rx1;
+                Hq[3][2] = -tda32*v_rx2;
+                Hq[3][3] = -tda20 - tda24*tda6;
+                Hq[3][4] = -tda31*v_ry1;
+                Hq[3][5] = -tda31*v_ry2;
+                Hq[3][6] = -tda32*v_rz0;
+                Hq[3][7] = -tda32*v_rz1;
+                Hq[3][8] = -tda32*v_rz2;
+                Hq[4][0] = -tda34*v_rx0;
+                Hq[4][1] = -tda34*v_rx1;
+                Hq[4][2] = -tda34*v_rx2;
+                Hq[4][3] = -tda33*v_ry0;
+                Hq[4][4] = -tda20 - tda24*tda7;
+                Hq[4][5] = -tda33*v_ry2;
+                Hq[4][6] = -tda34*v_rz0;
+                Hq[4][7] = -tda34*v_rz1;
+                Hq[4][8] = -tda34*v_rz2;
+                Hq[5][0] = -tda35*v_rx0;
+                Hq[5][1] = -tda35*v_rx1;
+                Hq[5][2] = -tda35*v_rx2;
+                Hq[5][3] = -tda39*v_ry0;
+                Hq[5][4] = -tda39*v_ry1;
+                Hq[5][5] = -tda20 - tda24*tda8;
+                Hq[5][6] = -tda35*v_rz0;
+                Hq[5][7] = -tda35*v_rz1;
+                Hq[5][8] = -tda35*v_rz2;
+                Hq[6][0] = -tda40*v_rx0;
+                Hq[6][1] = -tda40*v_rx1;
+                Hq[6][2] = -tda40*v_rx2;
+                Hq[6][3] = -tda40*v_ry0;
+                Hq[6][4] = -tda40*v_ry1;
+                Hq[6][5] = -tda40*v_ry2;
+                Hq[6][6] = -tda12*tda24 - tda22;
+                Hq[6][7] = -tda36*v_rz1;
+                Hq[6][8] = -tda36*v_rz2;
+                Hq[7][0] = -tda41*v_rx0;
+                Hq[7][1] = -tda41*v_rx1;
+                Hq[7][2] = -tda41*v_rx2;
+                Hq[7][3] = -tda41*v_ry0;
+                Hq[7][4] = -tda41*v_ry1;
+                Hq[7][5] = -tda41*v_ry2;
+                Hq[7][6] = -tda37*v_rz0;
+                Hq[7][7] = -tda13*tda24 - tda22;
+                Hq[7][8] = -tda37*v_rz2;
+                Hq[8][0] = -tda42*v_rx0;
+                Hq[8][1] = -tda42*v_rx1;
+                Hq[8][2] = -tda42*v_rx2;
+                Hq[8][3] = -tda42*v_ry0;
+                Hq[8][4] = -tda42*v_ry1;
+                Hq[8][5] = -tda42*v_ry2;
+                Hq[8][6] = -tda43*v_rz0;
+                Hq[8][7] = -tda43*v_rz1;
+                Hq[8][8] = -tda14*tda24 - tda22;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 8; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][8], tv[3][8];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 8; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 8; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 24;
+                            double *restrict rv = Dve + (i * 3 + k) * 24;
+                            for (int j = 0; j < 8; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

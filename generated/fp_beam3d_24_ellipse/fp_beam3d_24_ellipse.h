@@ -8,4 +8,6 @@ void fp_beam3d_24_ellipse_mass(int n, const double *restrict par, double *restri
 void fp_beam3d_24_ellipse_distributed_load(int n, const double *restrict par, const double *restrict p, double *restrict Q);
 void fp_beam3d_24_ellipse_shape(int npts, const double *restrict xi, const double *restrict pe, double *restrict s);
 void fp_beam3d_24_ellipse_stress(int n, int npts, const double *restrict xi, const double *restrict q, const double *restrict q0, const double *restrict par, double *restrict out);
+void fp_beam3d_24_ellipse_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P);
+void fp_beam3d_24_ellipse_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv);
 void fp_beam3d_24_ellipse_sizes(int out[6]);

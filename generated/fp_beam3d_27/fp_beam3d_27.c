@@ -30,7 +30,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: f3d7cfc7ef1dc8f325546ef3bd016660ceb9b20394e98780ec10397157f456ef
+ * Spec hash: e82e539513193503cbf2696444cf3a665ae55c330f32e32016b4127094271c6f
  */
 #include <math.h>
 #include <string.h>
@@ -1099,6 +1099,508 @@ void fp_beam3d_27_stress(int n, int npts, const double *restrict xi, const doubl
                     o[5] = de5;
                     o[11] = sig[5];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][1]: α_t per element
+ * (elastic), a time. D = ∂Ψ/∂v (the damping force, D[n][27]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void fp_beam3d_27_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 27;
+        const double *restrict e0e = e0 + (long)el * 72;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 27;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 27;
+        memset(De, 0, sizeof(double) * 27);
+        double Pe = 0.0;
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[12][3][9], wJ[12];
+            fp_beam3d_27_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 9; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 9; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+                (void)e0_elastic_4;
+                (void)e0_elastic_5;
+
+                double g[9];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = 2.0*P_nu;
+                const double tda2 = P_E/(tda1 + 2.0);
+                const double tda3 = P_E*P_nu/((1.0 - tda1)*(P_nu + 1.0));
+                const double tda4 = 2.0*tda2 + tda3;
+                const double tda5 = ry0*v_ry0 + ry1*v_ry1 + ry2*v_ry2;
+                const double tda6 = tda3*tda5;
+                const double tda7 = rz0*v_rz0 + rz1*v_rz1 + rz2*v_rz2;
+                const double tda8 = tda3*tda7;
+                const double tda9 = tda0*tda4 + tda6 + tda8;
+                const double tda10 = tda0*tda3;
+                const double tda11 = tda10 + tda4*tda5 + tda8;
+                const double tda12 = tda10 + tda4*tda7 + tda6;
+                const double tda13 = rx0*v_ry0 + rx1*v_ry1 + rx2*v_ry2 + ry0*v_rx0 + ry1*v_rx1 + ry2*v_rx2;
+                const double tda14 = (0.5)*tda2;
+                const double tda15 = rx0*v_rz0 + rx1*v_rz1 + rx2*v_rz2 + rz0*v_rx0 + rz1*v_rx1 + rz2*v_rx2;
+                const double tda16 = ry0*v_rz0 + ry1*v_rz1 + ry2*v_rz2 + rz0*v_ry0 + rz1*v_ry1 + rz2*v_ry2;
+                const double tda17 = tda13*tda2;
+                const double tda18 = tda15*tda2;
+                const double tda19 = tda16*tda2;
+                const double Pqp = (0.5)*tda0*tda9 + (0.5)*tda11*tda5 + (0.5)*tda12*tda7 + (tda13*tda13)*tda14 + tda14*(tda15*tda15) + tda14*(tda16*tda16);
+                g[0] = rx0*tda9 + ry0*tda17 + rz0*tda18;
+                g[1] = rx1*tda9 + ry1*tda17 + rz1*tda18;
+                g[2] = rx2*tda9 + ry2*tda17 + rz2*tda18;
+                g[3] = rx0*tda17 + ry0*tda11 + rz0*tda19;
+                g[4] = rx1*tda17 + ry1*tda11 + rz1*tda19;
+                g[5] = rx2*tda17 + ry2*tda11 + rz2*tda19;
+                g[6] = rx0*tda18 + ry0*tda19 + rz0*tda12;
+                g[7] = rx1*tda18 + ry1*tda19 + rz1*tda12;
+                g[8] = rx2*tda18 + ry2*tda19 + rz2*tda12;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 9; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as fp_beam3d_27_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][27][27], row-major. */
+void fp_beam3d_27_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 27;
+        const double *restrict e0e = e0 + (long)el * 72;
+        const double *restrict pe = par + (long)el * 6;
+        const double P_L = pe[0];
+        const double P_b = pe[1];
+        const double P_h = pe[2];
+        const double P_E = pe[3];
+        const double P_nu = pe[4];
+        const double P_rho = pe[5];
+        (void)P_L; (void)P_b; (void)P_h; (void)P_E; (void)P_nu; (void)P_rho;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 27;
+        const double *restrict ae = alpha + (long)el * 1;
+        double *restrict De = D + (long)el * 27;
+        double *restrict Dqe = Dq + (long)el * 729;
+        double *restrict Dve = Dv + (long)el * 729;
+        memset(De, 0, sizeof(double) * 27);
+        memset(Dqe, 0, sizeof(double) * 729);
+        memset(Dve, 0, sizeof(double) * 729);
+        /* elastic: W = ½ (e − e0)ᵀ D (e − e0), e = (E_xx, E_yy, E_zz, 2E_yz, 2E_xz, 2E_xy); 3-point Gauss–Legendre along the axis × 2×2 in the cross-section (exact to degree 5 in x, 3 across) */
+        {
+            double B[12][3][9], wJ[12];
+            fp_beam3d_27_tables_elastic(pe, B, wJ);
+            for (int p = 0; p < 12; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, ry0, ry1, ry2, rz0, rz1, rz2 */
+                double u[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 9; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double ry0 = u[3];
+                const double ry1 = u[4];
+                const double ry2 = u[5];
+                const double rz0 = u[6];
+                const double rz1 = u[7];
+                const double rz2 = u[8];
+                const double e0_elastic_0 = e0e[0 + p * 6 + 0];
+                const double e0_elastic_1 = e0e[0 + p * 6 + 1];
+                const double e0_elastic_2 = e0e[0 + p * 6 + 2];
+                const double e0_elastic_3 = e0e[0 + p * 6 + 3];
+                const double e0_elastic_4 = e0e[0 + p * 6 + 4];
+                const double e0_elastic_5 = e0e[0 + p * 6 + 5];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_ry0, v_ry1, v_ry2, v_rz0, v_rz1, v_rz2 */
+                double uv[9];
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 9; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_ry0 = uv[3];
+                const double v_ry1 = uv[4];
+                const double v_ry2 = uv[5];
+                const double v_rz0 = uv[6];
+                const double v_rz1 = uv[7];
+                const double v_rz2 = uv[8];
+
+                (void)e0_elastic_0;
+                (void)e0_elastic_1;
+                (void)e0_elastic_2;
+                (void)e0_elastic_3;
+                (void)e0_elastic_4;
+                (void)e0_elastic_5;
+
+                double g[9], Hv[9][9], Hq[9][9];
+                const double tda0 = 2.0*P_nu;
+                const double tda1 = P_E/(tda0 + 2.0);
+                const double tda2 = P_E*P_nu/((1.0 - tda0)*(P_nu + 1.0));
+                const double tda3 = 2.0*tda1 + tda2;
+                const double tda4 = rx0*v_rx0;
+                const double tda5 = rx1*v_rx1;
+                const double tda6 = rx2*v_rx2;
+                const double tda7 = tda4 + tda5 + tda6;
+                const double tda8 = ry0*v_ry0;
+                const double tda9 = ry1*v_ry1;
+                const double tda10 = ry2*v_ry2;
+                const double tda11 = tda10 + tda8 + tda9;
+                const double tda12 = tda11*tda2;
+                const double tda13 = rz0*v_rz0;
+                const double tda14 = rz1*v_rz1;
+                const double tda15 = rz2*v_rz2;
+                const double tda16 = tda13 + tda14 + tda15;
+                const double tda17 = tda16*tda2;
+                const double tda18 = tda12 + tda17 + tda3*tda7;
+                const double tda19 = rx0*v_ry0;
+                const double tda20 = rx1*v_ry1;
+                const double tda21 = rx2*v_ry2;
+                const double tda22 = ry0*v_rx0;
+                const double tda23 = ry1*v_rx1;
+                const double tda24 = ry2*v_rx2;
+                const double tda25 = tda1*(tda19 + tda20 + tda21 + tda22 + tda23 + tda24);
+                const double tda26 = rx0*v_rz0;
+                const double tda27 = rx1*v_rz1;
+                const double tda28 = rx2*v_rz2;
+                const double tda29 = rz0*v_rx0;
+                const double tda30 = rz1*v_rx1;
+                const double tda31 = rz2*v_rx2;
+                const double tda32 = tda1*(tda26 + tda27 + tda28 + tda29 + tda30 + tda31);
+                const double tda33 = tda2*tda7;
+                const double tda34 = tda11*tda3 + tda17 + tda33;
+                const double tda35 = ry0*v_rz0;
+                const double tda36 = ry1*v_rz1;
+                const double tda37 = ry2*v_rz2;
+                const double tda38 = rz0*v_ry0;
+                const double tda39 = rz1*v_ry1;
+                const double tda40 = rz2*v_ry2;
+                const double tda41 = tda1*(tda35 + tda36 + tda37 + tda38 + tda39 + tda40);
+                const double tda42 = tda12 + tda16*tda3 + tda33;
+                const double tda43 = (rx0*rx0);
+                const double tda44 = (ry0*ry0);
+                const double tda45 = tda1*tda44;
+                const double tda46 = (rz0*rz0);
+                const double tda47 = tda1*tda46;
+                const double tda48 = rx0*tda3;
+                const double tda49 = ry0*tda1;
+                const double tda50 = ry1*tda49;
+                const double tda51 = rz0*tda1;
+                const double tda52 = rz1*tda51;
+                const double tda53 = ry2*tda49;
+                const double tda54 = rz2*tda51;
+                const double tda55 = rx0*tda2;
+                const double tda56 = (rx1*rx1);
+                const double tda57 = (ry1*ry1);
+                const double tda58 = tda1*tda57;
+                const double tda59 = (rz1*rz1);
+                const double tda60 = tda1*tda59;
+                const double tda61 = rx1*tda3;
+                const double tda62 = ry1*tda1;
+                const double tda63 = ry2*tda62;
+                const double tda64 = rz1*tda1;
+                const double tda65 = rz2*tda64;
+                const double tda66 = rx1*tda2;
+                const double tda67 = (rx2*rx2);
+                const double tda68 = (ry2*ry2);
+                const double tda69 = tda1*tda68;
+                const double tda70 = (rz2*rz2);
+                const double tda71 = tda1*tda70;
+                const double tda72 = ry2*tda1;
+                const double tda73 = rx2*tda2;
+                const double tda74 = rz2*tda1;
+                const double tda75 = tda1*tda43;
+                const double tda76 = ry0*tda3;
+                const double tda77 = rx0*tda1;
+                const double tda78 = rx1*tda77;
+                const double tda79 = rx2*tda77;
+                const double tda80 = ry0*tda2;
+                const double tda81 = tda1*tda56;
+                const double tda82 = ry1*tda3;
+                const double tda83 = rx1*tda1;
+                const double tda84 = rx2*tda83;
+                const double tda85 = ry1*tda2;
+                const double tda86 = tda1*tda67;
+                const double tda87 = ry2*tda2;
+                const double tda88 = rz0*tda3;
+                const double tda89 = rz1*tda3;
+                const double tda90 = tda1*tda8;
+                const double tda91 = tda1*tda13;
+                const double tda92 = tda49*v_ry1;
+                const double tda93 = tda51*v_rz1;
+                const double tda94 = tda49*v_ry2;
+                const double tda95 = tda51*v_rz2;
+                const double tda96 = tda62*v_ry0;
+                const double tda97 = tda64*v_rz0;
+                const double tda98 = tda1*tda9;
+                const double tda99 = tda1*tda14;
+                const double tda100 = tda62*v_ry2;
+                const double tda101 = tda64*v_rz2;
+                const double tda102 = rx2*tda3;
+                const double tda103 = tda72*v_ry0;
+                const double tda104 = tda74*v_rz0;
+                const double tda105 = tda72*v_ry1;
+                const double tda106 = tda74*v_rz1;
+                const double tda107 = tda1*tda10;
+                const double tda108 = tda1*tda15;
+                const double tda109 = tda1*tda4;
+                const double tda110 = tda77*v_rx1;
+                const double tda111 = tda77*v_rx2;
+                const double tda112 = tda83*v_rx0;
+                const double tda113 = tda1*tda5;
+                const double tda114 = tda83*v_rx2;
+                const double tda115 = rx2*tda1;
+                const double tda116 = ry2*tda3;
+                const double tda117 = tda115*v_rx0;
+                const double tda118 = tda115*v_rx1;
+                const double tda119 = tda1*tda6;
+                const double tda120 = rz0*tda2;
+                const double tda121 = rz1*tda2;
+                const double tda122 = rz2*tda2;
+                const double tda123 = rz2*tda3;
+                g[0] = rx0*tda18 + ry0*tda25 + rz0*tda32;
+                g[1] = rx1*tda18 + ry1*tda25 + rz1*tda32;
+                g[2] = rx2*tda18 + ry2*tda25 + rz2*tda32;
+                g[3] = rx0*tda25 + ry0*tda34 + rz0*tda41;
+                g[4] = rx1*tda25 + ry1*tda34 + rz1*tda41;
+                g[5] = rx2*tda25 + ry2*tda34 + rz2*tda41;
+                g[6] = rx0*tda32 + ry0*tda41 + rz0*tda42;
+                g[7] = rx1*tda32 + ry1*tda41 + rz1*tda42;
+                g[8] = rx2*tda32 + ry2*tda41 + rz2*tda42;
+                Hv[0][0] = tda3*tda43 + tda45 + tda47;
+                Hv[0][1] = rx1*tda48 + tda50 + tda52;
+                Hv[0][2] = rx2*tda48 + tda53 + tda54;
+                Hv[0][3] = rx0*tda49 + ry0*tda55;
+                Hv[0][4] = rx1*tda49 + ry1*tda55;
+                Hv[0][5] = rx2*tda49 + ry2*tda55;
+                Hv[0][6] = rx0*tda51 + rz0*tda55;
+                Hv[0][7] = rx1*tda51 + rz1*tda55;
+                Hv[0][8] = rx2*tda51 + rz2*tda55;
+                Hv[1][1] = tda3*tda56 + tda58 + tda60;
+                Hv[1][2] = rx2*tda61 + tda63 + tda65;
+                Hv[1][3] = rx0*tda62 + ry0*tda66;
+                Hv[1][4] = rx1*tda62 + ry1*tda66;
+                Hv[1][5] = rx2*tda62 + ry2*tda66;
+                Hv[1][6] = rx0*tda64 + rz0*tda66;
+                Hv[1][7] = rx1*tda64 + rz1*tda66;
+                Hv[1][8] = rx2*tda64 + rz2*tda66;
+                Hv[2][2] = tda3*tda67 + tda69 + tda71;
+                Hv[2][3] = rx0*tda72 + ry0*tda73;
+                Hv[2][4] = rx1*tda72 + ry1*tda73;
+                Hv[2][5] = rx2*tda72 + ry2*tda73;
+                Hv[2][6] = rx0*tda74 + rz0*tda73;
+                Hv[2][7] = rx1*tda74 + rz1*tda73;
+                Hv[2][8] = rx2*tda74 + rz2*tda73;
+                Hv[3][3] = tda3*tda44 + tda47 + tda75;
+                Hv[3][4] = ry1*tda76 + tda52 + tda78;
+                Hv[3][5] = ry2*tda76 + tda54 + tda79;
+                Hv[3][6] = rz0*tda49 + rz0*tda80;
+                Hv[3][7] = ry1*tda51 + rz1*tda80;
+                Hv[3][8] = ry2*tda51 + rz2*tda80;
+                Hv[4][4] = tda3*tda57 + tda60 + tda81;
+                Hv[4][5] = ry2*tda82 + tda65 + tda84;
+                Hv[4][6] = rz0*tda85 + rz1*tda49;
+                Hv[4][7] = rz1*tda62 + rz1*tda85;
+                Hv[4][8] = ry2*tda64 + rz2*tda85;
+                Hv[5][5] = tda3*tda68 + tda71 + tda86;
+                Hv[5][6] = rz0*tda87 + rz2*tda49;
+                Hv[5][7] = rz1*tda87 + rz2*tda62;
+                Hv[5][8] = rz2*tda72 + rz2*tda87;
+                Hv[6][6] = tda3*tda46 + tda45 + tda75;
+                Hv[6][7] = rz1*tda88 + tda50 + tda78;
+                Hv[6][8] = rz2*tda88 + tda53 + tda79;
+                Hv[7][7] = tda3*tda59 + tda58 + tda81;
+                Hv[7][8] = rz2*tda89 + tda63 + tda84;
+                Hv[8][8] = tda3*tda70 + tda69 + tda86;
+                Hq[0][0] = tda18 + tda3*tda4 + tda90 + tda91;
+                Hq[0][1] = tda48*v_rx1 + tda92 + tda93;
+                Hq[0][2] = tda48*v_rx2 + tda94 + tda95;
+                Hq[0][3] = tda1*tda22 + tda19*tda2 + tda25;
+                Hq[0][4] = tda49*v_rx1 + tda55*v_ry1;
+                Hq[0][5] = tda49*v_rx2 + tda55*v_ry2;
+                Hq[0][6] = tda1*tda29 + tda2*tda26 + tda32;
+                Hq[0][7] = tda51*v_rx1 + tda55*v_rz1;
+                Hq[0][8] = tda51*v_rx2 + tda55*v_rz2;
+                Hq[1][0] = tda61*v_rx0 + tda96 + tda97;
+                Hq[1][1] = tda18 + tda3*tda5 + tda98 + tda99;
+                Hq[1][2] = tda100 + tda101 + tda61*v_rx2;
+                Hq[1][3] = tda62*v_rx0 + tda66*v_ry0;
+                Hq[1][4] = tda1*tda23 + tda2*tda20 + tda25;
+                Hq[1][5] = tda62*v_rx2 + tda66*v_ry2;
+                Hq[1][6] = tda64*v_rx0 + tda66*v_rz0;
+                Hq[1][7] = tda1*tda30 + tda2*tda27 + tda32;
+                Hq[1][8] = tda64*v_rx2 + tda66*v_rz2;
+                Hq[2][0] = tda102*v_rx0 + tda103 + tda104;
+                Hq[2][1] = tda102*v_rx1 + tda105 + tda106;
+                Hq[2][2] = tda107 + tda108 + tda18 + tda3*tda6;
+                Hq[2][3] = tda72*v_rx0 + tda73*v_ry0;
+                Hq[2][4] = tda72*v_rx1 + tda73*v_ry1;
+                Hq[2][5] = tda1*tda24 + tda2*tda21 + tda25;
+                Hq[2][6] = tda73*v_rz0 + tda74*v_rx0;
+                Hq[2][7] = tda73*v_rz1 + tda74*v_rx1;
+                Hq[2][8] = tda1*tda31 + tda2*tda28 + tda32;
+                Hq[3][0] = tda1*tda19 + tda2*tda22 + tda25;
+                Hq[3][1] = tda77*v_ry1 + tda80*v_rx1;
+                Hq[3][2] = tda77*v_ry2 + tda80*v_rx2;
+                Hq[3][3] = tda109 + tda3*tda8 + tda34 + tda91;
+                Hq[3][4] = tda110 + tda76*v_ry1 + tda93;
+                Hq[3][5] = tda111 + tda76*v_ry2 + tda95;
+                Hq[3][6] = tda1*tda38 + tda2*tda35 + tda41;
+                Hq[3][7] = tda51*v_ry1 + tda80*v_rz1;
+                Hq[3][8] = tda51*v_ry2 + tda80*v_rz2;
+                Hq[4][0] = tda83*v_ry0 + tda85*v_rx0;
+                Hq[4][1] = tda1*tda20 + tda2*tda23 + tda25;
+                Hq[4][2] = tda83*v_ry2 + tda85*v_rx2;
+                Hq[4][3] = tda112 + tda82*v_ry0 + tda97;
+                Hq[4][4] = tda113 + tda3*tda9 + tda34 + tda99;
+                Hq[4][5] = tda101 + tda114 + tda82*v_ry2;
+                Hq[4][6] = tda64*v_ry0 + tda85*v_rz0;
+                Hq[4][7] = tda1*tda39 + tda2*tda36 + tda41;
+                Hq[4][8] = tda64*v_ry2 + tda85*v_rz2;
+                Hq[5][0] = tda115*v_ry0 + tda87*v_rx0;
+                Hq[5][1] = tda115*v_ry1 + tda87*v_rx1;
+                Hq[5][2] = tda1*tda21 + tda2*tda24 + tda25;
+                Hq[5][3] = tda104 + tda116*v_ry0 + tda117;
+                Hq[5][4] = tda106 + tda116*v_ry1 + tda118;
+                Hq[5][5] = tda10*tda3 + tda108 + tda119 + tda34;
+                Hq[5][6] = tda74*v_ry0 + tda87*v_rz0;
+                Hq[5][7] = tda74*v_ry1 + tda87*v_rz1;
+                Hq[5][8] = tda1*tda40 + tda2*tda37 + tda41;
+                Hq[6][0] = tda1*tda26 + tda2*tda29 + tda32;
+                Hq[6][1] = tda120*v_rx1 + tda77*v_rz1;
+                Hq[6][2] = tda120*v_rx2 + tda77*v_rz2;
+                Hq[6][3] = tda1*tda35 + tda2*tda38 + tda41;
+                Hq[6][4] = tda120*v_ry1 + tda49*v_rz1;
+                Hq[6][5] = tda120*v_ry2 + tda49*v_rz2;
+                Hq[6][6] = tda109 + tda13*tda3 + tda42 + tda90;
+                Hq[6][7] = tda110 + tda88*v_rz1 + tda92;
+                Hq[6][8] = tda111 + tda88*v_rz2 + tda94;
+                Hq[7][0] = tda121*v_rx0 + tda83*v_rz0;
+                Hq[7][1] = tda1*tda27 + tda2*tda30 + tda32;
+                Hq[7][2] = tda121*v_rx2 + tda83*v_rz2;
+                Hq[7][3] = tda121*v_ry0 + tda62*v_rz0;
+                Hq[7][4] = tda1*tda36 + tda2*tda39 + tda41;
+                Hq[7][5] = tda121*v_ry2 + tda62*v_rz2;
+                Hq[7][6] = tda112 + tda89*v_rz0 + tda96;
+                Hq[7][7] = tda113 + tda14*tda3 + tda42 + tda98;
+                Hq[7][8] = tda100 + tda114 + tda89*v_rz2;
+                Hq[8][0] = tda115*v_rz0 + tda122*v_rx0;
+                Hq[8][1] = tda115*v_rz1 + tda122*v_rx1;
+                Hq[8][2] = tda1*tda28 + tda2*tda31 + tda32;
+                Hq[8][3] = tda122*v_ry0 + tda72*v_rz0;
+                Hq[8][4] = tda122*v_ry1 + tda72*v_rz1;
+                Hq[8][5] = tda1*tda37 + tda2*tda40 + tda41;
+                Hq[8][6] = tda103 + tda117 + tda123*v_rz0;
+                Hq[8][7] = tda105 + tda118 + tda123*v_rz1;
+                Hq[8][8] = tda107 + tda119 + tda15*tda3 + tda42;
+
+                for (int a = 0; a < 9; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 9; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 3; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 3; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][9], tv[3][9];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 9; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 3; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 9; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 27;
+                            double *restrict rv = Dve + (i * 3 + k) * 27;
+                            for (int j = 0; j < 9; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

@@ -25,7 +25,7 @@
  * Arrays are row-major and batched over n elements: q[n][8], e0[n][9],
  * par[n][5], f[n][8], K[n][8][8].
  * f = ∂U/∂q is the elastic force (the residual's internal part); K = ∂f/∂q is symmetric.
- * Spec hash: 03e46dc6e1e3701dcdfbc024b1e46c11d04927aebb401b46e70547421027c94a
+ * Spec hash: 92fae397c5cbc09a805555f47b35f99d23b0fa6d28554ba7029bb5b89720f496
  */
 #include <math.h>
 #include <string.h>
@@ -820,6 +820,513 @@ void na_beam_stress(int n, int npts, const double *restrict xi, const double *re
                     o[4] = de0;
                     o[5] = sig[0];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][2]: α_t per element
+ * (axial_shear, bending), a time. D = ∂Ψ/∂v (the damping force, D[n][8]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void na_beam_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 8;
+        const double *restrict e0e = e0 + (long)el * 9;
+        const double *restrict pe = par + (long)el * 5;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_kGA = pe[3];
+        const double P_rhoA = pe[4];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_kGA; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 8;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 8;
+        memset(De, 0, sizeof(double) * 8);
+        double Pe = 0.0;
+        /* axial_shear: W = ½ (e − e0)ᵀ D (e − e0), e = (ε, γ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            na_beam_tables_axial_shear(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, d0, d1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double d0 = u[2];
+                const double d1 = u[3];
+                const double e0_axial_shear_0 = e0e[0 + p * 2 + 0];
+                const double e0_axial_shear_1 = e0e[0 + p * 2 + 1];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_d0, v_d1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_d0 = uv[2];
+                const double v_d1 = uv[3];
+
+                (void)e0_axial_shear_0;
+                (void)e0_axial_shear_1;
+
+                double g[4];
+                const double tda0 = (d0*d0) + (d1*d1);
+                const double tda1 = 1.0/(sqrt(tda0));
+                const double tda2 = rx0*tda1;
+                const double tda3 = 1.0/(tda0*sqrt(tda0));
+                const double tda4 = tda3*(d0*rx0 + d1*rx1);
+                const double tda5 = -d0*tda4 + tda2;
+                const double tda6 = -rx1*tda1;
+                const double tda7 = -d1*tda4 - tda6;
+                const double tda8 = d0*tda1;
+                const double tda9 = d1*tda1;
+                const double tda10 = tda5*v_d0 + tda7*v_d1 + tda8*v_rx0 + tda9*v_rx1;
+                const double tda11 = tda3*(d0*rx1 - d1*rx0);
+                const double tda12 = -d0*tda11 - tda6;
+                const double tda13 = -d1*tda11 - tda2;
+                const double tda14 = tda12*v_d0 + tda13*v_d1 + tda8*v_rx1 - tda9*v_rx0;
+                const double tda15 = P_EA*tda10;
+                const double tda16 = P_kGA*tda14;
+                const double Pqp = (0.5)*P_EA*(tda10*tda10) + (0.5)*P_kGA*(tda14*tda14);
+                g[0] = tda15*tda8 - tda16*tda9;
+                g[1] = tda15*tda9 + tda16*tda8;
+                g[2] = tda12*tda16 + tda15*tda5;
+                g[3] = tda13*tda16 + tda15*tda7;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            na_beam_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: d0, d1, dx0, dx1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double d0 = u[0];
+                const double d1 = u[1];
+                const double dx0 = u[2];
+                const double dx1 = u[3];
+                const double e0_bending_0 = e0e[6 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_d0, v_d1, v_dx0, v_dx1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_d0 = uv[0];
+                const double v_d1 = uv[1];
+                const double v_dx0 = uv[2];
+                const double v_dx1 = uv[3];
+
+                (void)e0_bending_0;
+
+                double g[4];
+                const double tda0 = (d0*d0) + (d1*d1);
+                const double tda1 = 1.0/(tda0);
+                const double tda2 = 2.0*(d0*dx1 - d1*dx0)/(tda0*tda0);
+                const double tda3 = -d0*tda2 + dx1*tda1;
+                const double tda4 = -d1*tda2 - dx0*tda1;
+                const double tda5 = d0*tda1;
+                const double tda6 = d1*tda1;
+                const double tda7 = tda3*v_d0 + tda4*v_d1 + tda5*v_dx1 - tda6*v_dx0;
+                const double tda8 = P_EI*tda7;
+                const double Pqp = (0.5)*P_EI*(tda7*tda7);
+                g[0] = tda3*tda8;
+                g[1] = tda4*tda8;
+                g[2] = -tda6*tda8;
+                g[3] = tda5*tda8;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as na_beam_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][8][8], row-major. */
+void na_beam_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 8;
+        const double *restrict e0e = e0 + (long)el * 9;
+        const double *restrict pe = par + (long)el * 5;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_kGA = pe[3];
+        const double P_rhoA = pe[4];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_kGA; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 8;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 8;
+        double *restrict Dqe = Dq + (long)el * 64;
+        double *restrict Dve = Dv + (long)el * 64;
+        memset(De, 0, sizeof(double) * 8);
+        memset(Dqe, 0, sizeof(double) * 64);
+        memset(Dve, 0, sizeof(double) * 64);
+        /* axial_shear: W = ½ (e − e0)ᵀ D (e − e0), e = (ε, γ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            na_beam_tables_axial_shear(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, d0, d1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double d0 = u[2];
+                const double d1 = u[3];
+                const double e0_axial_shear_0 = e0e[0 + p * 2 + 0];
+                const double e0_axial_shear_1 = e0e[0 + p * 2 + 1];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_d0, v_d1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_d0 = uv[2];
+                const double v_d1 = uv[3];
+
+                (void)e0_axial_shear_0;
+                (void)e0_axial_shear_1;
+
+                double g[4], Hv[4][4], Hq[4][4];
+                const double tda0 = (d0*d0);
+                const double tda1 = (d1*d1);
+                const double tda2 = tda0 + tda1;
+                const double tda3 = 1.0/(sqrt(tda2));
+                const double tda4 = rx0*tda3;
+                const double tda5 = 1.0/(tda2*sqrt(tda2));
+                const double tda6 = d0*rx0;
+                const double tda7 = d1*rx1;
+                const double tda8 = tda6 + tda7;
+                const double tda9 = tda5*tda8;
+                const double tda10 = -d0*tda9 + tda4;
+                const double tda11 = -rx1*tda3;
+                const double tda12 = -d1*tda9 - tda11;
+                const double tda13 = tda3*v_rx0;
+                const double tda14 = tda3*v_rx1;
+                const double tda15 = P_EA*(d0*tda13 + d1*tda14 + tda10*v_d0 + tda12*v_d1);
+                const double tda16 = tda15*tda3;
+                const double tda17 = d0*rx1;
+                const double tda18 = d1*rx0;
+                const double tda19 = tda17 - tda18;
+                const double tda20 = tda19*tda5;
+                const double tda21 = -d0*tda20 - tda11;
+                const double tda22 = -d1*tda20 - tda4;
+                const double tda23 = d0*tda14 - d1*tda13 + tda21*v_d0 + tda22*v_d1;
+                const double tda24 = P_kGA*tda23;
+                const double tda25 = tda24*tda3;
+                const double tda26 = 1.0/(tda2);
+                const double tda27 = P_EA*tda26;
+                const double tda28 = P_kGA*tda26;
+                const double tda29 = d0*d1;
+                const double tda30 = P_EA*tda10;
+                const double tda31 = d0*tda3;
+                const double tda32 = P_kGA*tda21;
+                const double tda33 = d1*tda3;
+                const double tda34 = P_EA*tda12;
+                const double tda35 = P_kGA*tda22;
+                const double tda36 = -tda3;
+                const double tda37 = tda0*tda5;
+                const double tda38 = -tda36 - tda37;
+                const double tda39 = tda29*tda5;
+                const double tda40 = tda38*v_d0 - tda39*v_d1;
+                const double tda41 = P_EA*tda31;
+                const double tda42 = tda1*tda5;
+                const double tda43 = tda36 + tda42;
+                const double tda44 = tda39*v_d0;
+                const double tda45 = tda43*v_d1 + tda44;
+                const double tda46 = P_kGA*tda33;
+                const double tda47 = -tda43;
+                const double tda48 = -tda44 + tda47*v_d1;
+                const double tda49 = 1.0/(tda2*tda2*sqrt(tda2));
+                const double tda50 = tda5*tda6;
+                const double tda51 = 3.0*tda0*tda49*tda8 - 2.0*tda50 - tda9;
+                const double tda52 = tda17*tda5;
+                const double tda53 = tda18*tda5;
+                const double tda54 = 3.0*d0*d1*tda49*tda8 - tda52 - tda53;
+                const double tda55 = -tda39*v_rx1;
+                const double tda56 = tda13 - tda37*v_rx0 + tda51*v_d0 + tda54*v_d1 + tda55;
+                const double tda57 = 3.0*tda0*tda19*tda49 - tda20 - 2.0*tda52;
+                const double tda58 = tda5*tda7;
+                const double tda59 = 3.0*tda49;
+                const double tda60 = tda19*tda29*tda59 + tda50 - tda58;
+                const double tda61 = tda39*v_rx0;
+                const double tda62 = tda14 - tda37*v_rx1 + tda57*v_d0 + tda60*v_d1 + tda61;
+                const double tda63 = tda24*tda39;
+                const double tda64 = tda1*tda19*tda59 - tda20 + 2.0*tda53;
+                const double tda65 = -tda13 + tda42*v_rx0 + tda55 + tda60*v_d0 + tda64*v_d1;
+                const double tda66 = 3.0*tda1*tda49*tda8 - 2.0*tda58 - tda9;
+                const double tda67 = tda14 - tda42*v_rx1 + tda54*v_d0 - tda61 + tda66*v_d1;
+                const double tda68 = tda15*tda39;
+                const double tda69 = P_kGA*tda31;
+                const double tda70 = P_EA*tda33;
+                const double tda71 = -tda68;
+                const double tda72 = -tda63;
+                const double tda73 = tda15*tda54 + tda24*tda60;
+                g[0] = d0*tda16 - d1*tda25;
+                g[1] = d0*tda25 + d1*tda16;
+                g[2] = tda10*tda15 + tda21*tda24;
+                g[3] = tda12*tda15 + tda22*tda24;
+                Hv[0][0] = tda0*tda27 + tda1*tda28;
+                Hv[0][1] = tda27*tda29 - tda28*tda29;
+                Hv[0][2] = tda30*tda31 - tda32*tda33;
+                Hv[0][3] = tda31*tda34 - tda33*tda35;
+                Hv[1][1] = tda0*tda28 + tda1*tda27;
+                Hv[1][2] = tda30*tda33 + tda31*tda32;
+                Hv[1][3] = tda31*tda35 + tda33*tda34;
+                Hv[2][2] = P_EA*(tda10*tda10) + P_kGA*(tda21*tda21);
+                Hv[2][3] = tda12*tda30 + tda22*tda32;
+                Hv[3][3] = P_EA*(tda12*tda12) + P_kGA*(tda22*tda22);
+                Hq[0][0] = tda40*tda41 - tda45*tda46;
+                Hq[0][1] = -tda40*tda46 + tda41*tda48;
+                Hq[0][2] = -tda15*tda37 + tda16 + tda41*tda56 - tda46*tda62 + tda63;
+                Hq[0][3] = P_EA*d0*tda3*tda67 + P_kGA*tda1*tda23*tda5 - tda25 - tda46*tda65 - tda68;
+                Hq[1][0] = tda40*tda70 + tda45*tda69;
+                Hq[1][1] = tda40*tda69 + tda48*tda70;
+                Hq[1][2] = -tda24*tda37 + tda25 + tda56*tda70 + tda62*tda69 + tda71;
+                Hq[1][3] = -tda15*tda42 + tda16 + tda65*tda69 + tda67*tda70 + tda72;
+                Hq[2][0] = tda15*tda38 + tda30*tda40 + tda32*tda45 + tda63;
+                Hq[2][1] = tda24*tda38 + tda30*tda48 + tda32*tda40 + tda71;
+                Hq[2][2] = tda15*tda51 + tda24*tda57 + tda30*tda56 + tda32*tda62;
+                Hq[2][3] = tda30*tda67 + tda32*tda65 + tda73;
+                Hq[3][0] = tda24*tda43 + tda34*tda40 + tda35*tda45 + tda71;
+                Hq[3][1] = tda15*tda47 + tda34*tda48 + tda35*tda40 + tda72;
+                Hq[3][2] = tda34*tda56 + tda35*tda62 + tda73;
+                Hq[3][3] = tda15*tda66 + tda24*tda64 + tda34*tda67 + tda35*tda65;
+
+                for (int a = 0; a < 4; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double tq[2][4], tv[2][4];
+                        for (int l = 0; l < 2; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                    sv += Hv[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 2 + k) * 8;
+                            double *restrict rv = Dve + (i * 2 + k) * 8;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 2; ++l) {
+                                    rq[j * 2 + l] += bi * tq[l][j];
+                                    rv[j * 2 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            na_beam_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: d0, d1, dx0, dx1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double d0 = u[0];
+                const double d1 = u[1];
+                const double dx0 = u[2];
+                const double dx1 = u[3];
+                const double e0_bending_0 = e0e[6 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_d0, v_d1, v_dx0, v_dx1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_d0 = uv[0];
+                const double v_d1 = uv[1];
+                const double v_dx0 = uv[2];
+                const double v_dx1 = uv[3];
+
+                (void)e0_bending_0;
+
+                double g[4], Hv[4][4], Hq[4][4];
+                const double tda0 = (d0*d0);
+                const double tda1 = (d1*d1);
+                const double tda2 = tda0 + tda1;
+                const double tda3 = 1.0/(tda2);
+                const double tda4 = d0*dx1;
+                const double tda5 = d1*dx0;
+                const double tda6 = tda4 - tda5;
+                const double tda7 = 1.0/(tda2*tda2);
+                const double tda8 = 2.0*tda7;
+                const double tda9 = tda6*tda8;
+                const double tda10 = -d0*tda9 + dx1*tda3;
+                const double tda11 = -d1*tda9 - dx0*tda3;
+                const double tda12 = tda3*v_dx1;
+                const double tda13 = tda3*v_dx0;
+                const double tda14 = d0*tda12 - d1*tda13 + tda10*v_d0 + tda11*v_d1;
+                const double tda15 = P_EI*tda14;
+                const double tda16 = tda15*tda3;
+                const double tda17 = P_EI*tda10;
+                const double tda18 = tda17*tda3;
+                const double tda19 = P_EI*tda11;
+                const double tda20 = tda19*tda3;
+                const double tda21 = P_EI*tda7;
+                const double tda22 = d0*d1;
+                const double tda23 = 1.0/(tda2*tda2*tda2);
+                const double tda24 = 4.0*tda7;
+                const double tda25 = 8.0*tda0*tda23*tda6 - tda24*tda4 - tda9;
+                const double tda26 = 8.0*tda23*tda6;
+                const double tda27 = d0*dx0*tda8 - d1*dx1*tda8 + tda22*tda26;
+                const double tda28 = tda0*tda8;
+                const double tda29 = tda22*tda8;
+                const double tda30 = tda12 + tda25*v_d0 + tda27*v_d1 - tda28*v_dx1 + tda29*v_dx0;
+                const double tda31 = tda1*tda26 + tda24*tda5 - tda9;
+                const double tda32 = tda1*tda8;
+                const double tda33 = -tda13 + tda27*v_d0 - tda29*v_dx1 + tda31*v_d1 + tda32*v_dx0;
+                const double tda34 = tda15*tda27;
+                const double tda35 = -tda3;
+                const double tda36 = tda32 + tda35;
+                const double tda37 = tda29*v_d0 + tda36*v_d1;
+                const double tda38 = tda15*tda29;
+                const double tda39 = -tda28 - tda35;
+                const double tda40 = -tda29*v_d1 + tda39*v_d0;
+                const double tda41 = P_EI*tda3;
+                const double tda42 = d1*tda41;
+                const double tda43 = d0*tda41;
+                g[0] = tda10*tda15;
+                g[1] = tda11*tda15;
+                g[2] = -d1*tda16;
+                g[3] = d0*tda16;
+                Hv[0][0] = P_EI*(tda10*tda10);
+                Hv[0][1] = tda11*tda17;
+                Hv[0][2] = -d1*tda18;
+                Hv[0][3] = d0*tda18;
+                Hv[1][1] = P_EI*(tda11*tda11);
+                Hv[1][2] = -d1*tda20;
+                Hv[1][3] = d0*tda20;
+                Hv[2][2] = tda1*tda21;
+                Hv[2][3] = -tda21*tda22;
+                Hv[3][3] = tda0*tda21;
+                Hq[0][0] = tda15*tda25 + tda17*tda30;
+                Hq[0][1] = tda17*tda33 + tda34;
+                Hq[0][2] = tda17*tda37 + tda38;
+                Hq[0][3] = tda15*tda39 + tda17*tda40;
+                Hq[1][0] = tda19*tda30 + tda34;
+                Hq[1][1] = tda15*tda31 + tda19*tda33;
+                Hq[1][2] = tda15*tda36 + tda19*tda37;
+                Hq[1][3] = P_EI*tda11*tda40 - tda38;
+                Hq[2][0] = -tda30*tda42 + tda38;
+                Hq[2][1] = 2.0*P_EI*tda1*tda14*tda7 - tda16 - tda33*tda42;
+                Hq[2][2] = -tda37*tda42;
+                Hq[2][3] = -tda40*tda42;
+                Hq[3][0] = -tda15*tda28 + tda16 + tda30*tda43;
+                Hq[3][1] = P_EI*d0*tda3*tda33 - tda38;
+                Hq[3][2] = tda37*tda43;
+                Hq[3][3] = tda40*tda43;
+
+                for (int a = 0; a < 4; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double tq[2][4], tv[2][4];
+                        for (int l = 0; l < 2; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                    sv += Hv[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 2 + k) * 8;
+                            double *restrict rv = Dve + (i * 2 + k) * 8;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 2; ++l) {
+                                    rq[j * 2 + l] += bi * tq[l][j];
+                                    rv[j * 2 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

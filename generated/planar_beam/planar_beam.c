@@ -23,7 +23,7 @@
  * Arrays are row-major and batched over n elements: q[n][8], e0[n][8],
  * par[n][4], f[n][8], K[n][8][8].
  * f = ∂U/∂q is the elastic force (the residual's internal part); K = ∂f/∂q is symmetric.
- * Spec hash: d59a668c4d305d848757be1f8eabed5cebcfd4e899c00005fc08071987cfffbf
+ * Spec hash: 4b53e3bf4aae1e1824b3172bf4dc6412e018e872d9e233ee9fa6156d7e29bba8
  */
 #include <math.h>
 #include <string.h>
@@ -707,6 +707,391 @@ void planar_beam_stress(int n, int npts, const double *restrict xi, const double
                     o[2] = de0;
                     o[3] = sig[0];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][2]: α_t per element
+ * (axial, bending), a time. D = ∂Ψ/∂v (the damping force, D[n][8]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void planar_beam_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 8;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 8;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 8;
+        memset(De, 0, sizeof(double) * 8);
+        double Pe = 0.0;
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            planar_beam_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1 */
+                double u[2];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1 */
+                double uv[2];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+
+                (void)e0_axial_0;
+
+                double g[2];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1;
+                const double tda1 = P_EA*tda0;
+                const double Pqp = (0.5)*P_EA*(tda0*tda0);
+                g[0] = rx0*tda1;
+                g[1] = rx1*tda1;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            planar_beam_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rxx0, rxx1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rxx0 = u[2];
+                const double rxx1 = u[3];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rxx0, v_rxx1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rxx0 = uv[2];
+                const double v_rxx1 = uv[3];
+
+                (void)e0_bending_0;
+
+                double g[4];
+                const double tda0 = (rx0*rx0) + (rx1*rx1);
+                const double tda1 = 1.0/(tda0*sqrt(tda0));
+                const double tda2 = 3.0*(rx0*rxx1 - rx1*rxx0)/(tda0*tda0*sqrt(tda0));
+                const double tda3 = -rx0*tda2 + rxx1*tda1;
+                const double tda4 = -rx1*tda2 - rxx0*tda1;
+                const double tda5 = rx0*tda1;
+                const double tda6 = rx1*tda1;
+                const double tda7 = tda3*v_rx0 + tda4*v_rx1 + tda5*v_rxx1 - tda6*v_rxx0;
+                const double tda8 = P_EI*tda7;
+                const double Pqp = (0.5)*P_EI*(tda7*tda7);
+                g[0] = tda3*tda8;
+                g[1] = tda4*tda8;
+                g[2] = -tda6*tda8;
+                g[3] = tda5*tda8;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as planar_beam_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][8][8], row-major. */
+void planar_beam_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 8;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 8;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 8;
+        double *restrict Dqe = Dq + (long)el * 64;
+        double *restrict Dve = Dv + (long)el * 64;
+        memset(De, 0, sizeof(double) * 8);
+        memset(Dqe, 0, sizeof(double) * 64);
+        memset(Dve, 0, sizeof(double) * 64);
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            planar_beam_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1 */
+                double u[2];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1 */
+                double uv[2];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+
+                (void)e0_axial_0;
+
+                double g[2], Hv[2][2], Hq[2][2];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = P_EA*(tda0 + tda1);
+                const double tda3 = P_EA*rx0;
+                g[0] = rx0*tda2;
+                g[1] = rx1*tda2;
+                Hv[0][0] = P_EA*(rx0*rx0);
+                Hv[0][1] = rx1*tda3;
+                Hv[1][1] = P_EA*(rx1*rx1);
+                Hq[0][0] = P_EA*tda0 + tda2;
+                Hq[0][1] = tda3*v_rx1;
+                Hq[1][0] = P_EA*rx1*v_rx0;
+                Hq[1][1] = P_EA*tda1 + tda2;
+
+                for (int a = 0; a < 2; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double tq[2][4], tv[2][4];
+                        for (int l = 0; l < 2; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 1; ++e) {
+                                    sq += Hq[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                    sv += Hv[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 2 + k) * 8;
+                            double *restrict rv = Dve + (i * 2 + k) * 8;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 2; ++l) {
+                                    rq[j * 2 + l] += bi * tq[l][j];
+                                    rv[j * 2 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            planar_beam_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rxx0, rxx1 */
+                double u[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 2 + k];
+                        u[d * 2 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rxx0 = u[2];
+                const double rxx1 = u[3];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rxx0, v_rxx1 */
+                double uv[4];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 2 + k];
+                        uv[d * 2 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rxx0 = uv[2];
+                const double v_rxx1 = uv[3];
+
+                (void)e0_bending_0;
+
+                double g[4], Hv[4][4], Hq[4][4];
+                const double tda0 = (rx0*rx0);
+                const double tda1 = (rx1*rx1);
+                const double tda2 = tda0 + tda1;
+                const double tda3 = 1.0/(tda2*sqrt(tda2));
+                const double tda4 = rx0*rxx1;
+                const double tda5 = rx1*rxx0;
+                const double tda6 = tda4 - tda5;
+                const double tda7 = 1.0/(tda2*tda2*sqrt(tda2));
+                const double tda8 = 3.0*tda7;
+                const double tda9 = tda6*tda8;
+                const double tda10 = -rx0*tda9 + rxx1*tda3;
+                const double tda11 = -rx1*tda9 - rxx0*tda3;
+                const double tda12 = tda3*v_rxx1;
+                const double tda13 = tda3*v_rxx0;
+                const double tda14 = rx0*tda12 - rx1*tda13 + tda10*v_rx0 + tda11*v_rx1;
+                const double tda15 = P_EI*tda14;
+                const double tda16 = tda15*tda3;
+                const double tda17 = P_EI*tda10;
+                const double tda18 = tda17*tda3;
+                const double tda19 = P_EI*tda11;
+                const double tda20 = tda19*tda3;
+                const double tda21 = P_EI/(tda2*tda2*tda2);
+                const double tda22 = rx0*rx1;
+                const double tda23 = 1.0/(tda2*tda2*tda2*sqrt(tda2));
+                const double tda24 = 6.0*tda7;
+                const double tda25 = 15.0*tda0*tda23*tda6 - tda24*tda4 - tda9;
+                const double tda26 = 15.0*tda23*tda6;
+                const double tda27 = rx0*rxx0*tda8 - rx1*rxx1*tda8 + tda22*tda26;
+                const double tda28 = tda0*tda8;
+                const double tda29 = tda22*tda8;
+                const double tda30 = tda12 + tda25*v_rx0 + tda27*v_rx1 - tda28*v_rxx1 + tda29*v_rxx0;
+                const double tda31 = tda1*tda26 + tda24*tda5 - tda9;
+                const double tda32 = tda1*tda8;
+                const double tda33 = -tda13 + tda27*v_rx0 - tda29*v_rxx1 + tda31*v_rx1 + tda32*v_rxx0;
+                const double tda34 = tda15*tda27;
+                const double tda35 = -tda3;
+                const double tda36 = tda32 + tda35;
+                const double tda37 = tda29*v_rx0 + tda36*v_rx1;
+                const double tda38 = tda15*tda29;
+                const double tda39 = -tda28 - tda35;
+                const double tda40 = -tda29*v_rx1 + tda39*v_rx0;
+                const double tda41 = P_EI*tda3;
+                const double tda42 = rx1*tda41;
+                const double tda43 = rx0*tda41;
+                g[0] = tda10*tda15;
+                g[1] = tda11*tda15;
+                g[2] = -rx1*tda16;
+                g[3] = rx0*tda16;
+                Hv[0][0] = P_EI*(tda10*tda10);
+                Hv[0][1] = tda11*tda17;
+                Hv[0][2] = -rx1*tda18;
+                Hv[0][3] = rx0*tda18;
+                Hv[1][1] = P_EI*(tda11*tda11);
+                Hv[1][2] = -rx1*tda20;
+                Hv[1][3] = rx0*tda20;
+                Hv[2][2] = tda1*tda21;
+                Hv[2][3] = -tda21*tda22;
+                Hv[3][3] = tda0*tda21;
+                Hq[0][0] = tda15*tda25 + tda17*tda30;
+                Hq[0][1] = tda17*tda33 + tda34;
+                Hq[0][2] = tda17*tda37 + tda38;
+                Hq[0][3] = tda15*tda39 + tda17*tda40;
+                Hq[1][0] = tda19*tda30 + tda34;
+                Hq[1][1] = tda15*tda31 + tda19*tda33;
+                Hq[1][2] = tda15*tda36 + tda19*tda37;
+                Hq[1][3] = P_EI*tda11*tda40 - tda38;
+                Hq[2][0] = -tda30*tda42 + tda38;
+                Hq[2][1] = 3.0*P_EI*tda1*tda14*tda7 - tda16 - tda33*tda42;
+                Hq[2][2] = -tda37*tda42;
+                Hq[2][3] = -tda40*tda42;
+                Hq[3][0] = -tda15*tda28 + tda16 + tda30*tda43;
+                Hq[3][1] = P_EI*rx0*tda3*tda33 - tda38;
+                Hq[3][2] = tda37*tda43;
+                Hq[3][3] = tda40*tda43;
+
+                for (int a = 0; a < 4; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 2 + k];
+                        De[i * 2 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 2; ++k) {
+                        double tq[2][4], tv[2][4];
+                        for (int l = 0; l < 2; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                    sv += Hv[d * 2 + k][e * 2 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 2 + k) * 8;
+                            double *restrict rv = Dve + (i * 2 + k) * 8;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 2; ++l) {
+                                    rq[j * 2 + l] += bi * tq[l][j];
+                                    rv[j * 2 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

@@ -8,4 +8,6 @@ void planar_beam_mass(int n, const double *restrict par, double *restrict M);
 void planar_beam_distributed_load(int n, const double *restrict par, const double *restrict p, double *restrict Q);
 void planar_beam_shape(int npts, const double *restrict xi, const double *restrict pe, double *restrict s);
 void planar_beam_stress(int n, int npts, const double *restrict xi, const double *restrict q, const double *restrict q0, const double *restrict par, double *restrict out);
+void planar_beam_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P);
+void planar_beam_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv);
 void planar_beam_sizes(int out[6]);

@@ -26,7 +26,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: 1f41ed00ee7f64a55bba16d05c8b31a085e3cf5c2bf031965377f9b99fca9b9b
+ * Spec hash: d9b74aed519821cbf9f48e065e96c445213755f624f2fa21997c2598b2f4a443
  */
 #include <math.h>
 #include <string.h>
@@ -962,6 +962,598 @@ void spatial_cable_stress(int n, int npts, const double *restrict xi, const doub
                     o[2] = de0;
                     o[3] = sig[0];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][2]: α_t per element
+ * (axial, bending), a time. D = ∂Ψ/∂v (the damping force, D[n][12]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void spatial_cable_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 12;
+        memset(De, 0, sizeof(double) * 12);
+        double Pe = 0.0;
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            spatial_cable_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2 */
+                double u[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2 */
+                double uv[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+
+                (void)e0_axial_0;
+
+                double g[3];
+                const double tda0 = rx0*v_rx0 + rx1*v_rx1 + rx2*v_rx2;
+                const double tda1 = P_EA*tda0;
+                const double Pqp = (0.5)*P_EA*(tda0*tda0);
+                g[0] = rx0*tda1;
+                g[1] = rx1*tda1;
+                g[2] = rx2*tda1;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ²) with e = √(κ²); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            spatial_cable_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, rxx0, rxx1, rxx2 */
+                double u[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double rxx0 = u[3];
+                const double rxx1 = u[4];
+                const double rxx2 = u[5];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_rxx0, v_rxx1, v_rxx2 */
+                double uv[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_rxx0 = uv[3];
+                const double v_rxx1 = uv[4];
+                const double v_rxx2 = uv[5];
+
+                (void)e0_bending_0;
+
+                double g[6];
+                const double tda0 = (rx0*rx0) + (rx1*rx1) + (rx2*rx2);
+                const double tda1 = 1.0/(tda0*sqrt(tda0));
+                const double tda2 = rxx1*tda1;
+                const double tda3 = 3.0/(tda0*tda0*sqrt(tda0));
+                const double tda4 = tda3*(rx0*rxx1 - rx1*rxx0);
+                const double tda5 = -rx0*tda4 + tda2;
+                const double tda6 = rxx0*tda1;
+                const double tda7 = -rx1*tda4 - tda6;
+                const double tda8 = rx0*tda1;
+                const double tda9 = tda1*v_rxx0;
+                const double tda10 = rx2*tda4;
+                const double tda11 = -rx1*tda9 - tda10*v_rx2 + tda5*v_rx0 + tda7*v_rx1 + tda8*v_rxx1;
+                const double tda12 = (0.5)*P_EI;
+                const double tda13 = rxx2*tda1;
+                const double tda14 = tda3*(-rx0*rxx2 + rx2*rxx0);
+                const double tda15 = -rx0*tda14 - tda13;
+                const double tda16 = -rx2*tda14 + tda6;
+                const double tda17 = rx1*tda14;
+                const double tda18 = rx2*tda9 + tda15*v_rx0 + tda16*v_rx2 - tda17*v_rx1 - tda8*v_rxx2;
+                const double tda19 = tda3*(rx1*rxx2 - rx2*rxx1);
+                const double tda20 = -rx1*tda19 + tda13;
+                const double tda21 = -rx2*tda19 - tda2;
+                const double tda22 = rx1*tda1;
+                const double tda23 = rx2*tda1;
+                const double tda24 = rx0*tda19;
+                const double tda25 = tda20*v_rx1 + tda21*v_rx2 + tda22*v_rxx2 - tda23*v_rxx1 - tda24*v_rx0;
+                const double tda26 = P_EI*tda11;
+                const double tda27 = P_EI*tda18;
+                const double tda28 = P_EI*tda25;
+                const double Pqp = (tda11*tda11)*tda12 + tda12*(tda18*tda18) + tda12*(tda25*tda25);
+                g[0] = tda15*tda27 - tda24*tda28 + tda26*tda5;
+                g[1] = -tda17*tda27 + tda20*tda28 + tda26*tda7;
+                g[2] = -tda10*tda26 + tda16*tda27 + tda21*tda28;
+                g[3] = P_EI*rx2*tda1*tda18 - tda22*tda26;
+                g[4] = -tda23*tda28 + tda26*tda8;
+                g[5] = P_EI*rx1*tda1*tda25 - tda27*tda8;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as spatial_cable_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][12][12], row-major. */
+void spatial_cable_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 12;
+        double *restrict Dqe = Dq + (long)el * 144;
+        double *restrict Dve = Dv + (long)el * 144;
+        memset(De, 0, sizeof(double) * 12);
+        memset(Dqe, 0, sizeof(double) * 144);
+        memset(Dve, 0, sizeof(double) * 144);
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            spatial_cable_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2 */
+                double u[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2 */
+                double uv[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+
+                (void)e0_axial_0;
+
+                double g[3], Hv[3][3], Hq[3][3];
+                const double tda0 = rx0*v_rx0;
+                const double tda1 = rx1*v_rx1;
+                const double tda2 = rx2*v_rx2;
+                const double tda3 = P_EA*(tda0 + tda1 + tda2);
+                const double tda4 = P_EA*rx0;
+                const double tda5 = P_EA*rx1;
+                const double tda6 = P_EA*rx2;
+                g[0] = rx0*tda3;
+                g[1] = rx1*tda3;
+                g[2] = rx2*tda3;
+                Hv[0][0] = P_EA*(rx0*rx0);
+                Hv[0][1] = rx1*tda4;
+                Hv[0][2] = rx2*tda4;
+                Hv[1][1] = P_EA*(rx1*rx1);
+                Hv[1][2] = rx2*tda5;
+                Hv[2][2] = P_EA*(rx2*rx2);
+                Hq[0][0] = P_EA*tda0 + tda3;
+                Hq[0][1] = tda4*v_rx1;
+                Hq[0][2] = tda4*v_rx2;
+                Hq[1][0] = tda5*v_rx0;
+                Hq[1][1] = P_EA*tda1 + tda3;
+                Hq[1][2] = tda5*v_rx2;
+                Hq[2][0] = tda6*v_rx0;
+                Hq[2][1] = tda6*v_rx1;
+                Hq[2][2] = P_EA*tda2 + tda3;
+
+                for (int a = 0; a < 3; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][4], tv[3][4];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 1; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 12;
+                            double *restrict rv = Dve + (i * 3 + k) * 12;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ²) with e = √(κ²); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            spatial_cable_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, rxx0, rxx1, rxx2 */
+                double u[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double rxx0 = u[3];
+                const double rxx1 = u[4];
+                const double rxx2 = u[5];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_rxx0, v_rxx1, v_rxx2 */
+                double uv[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_rxx0 = uv[3];
+                const double v_rxx1 = uv[4];
+                const double v_rxx2 = uv[5];
+
+                (void)e0_bending_0;
+
+                double g[6], Hv[6][6], Hq[6][6];
+                const double tda0 = (rx0*rx0);
+                const double tda1 = (rx1*rx1);
+                const double tda2 = (rx2*rx2);
+                const double tda3 = tda0 + tda1 + tda2;
+                const double tda4 = 1.0/(tda3*sqrt(tda3));
+                const double tda5 = rxx1*tda4;
+                const double tda6 = rx0*rxx1;
+                const double tda7 = rx1*rxx0;
+                const double tda8 = tda6 - tda7;
+                const double tda9 = 1.0/(tda3*tda3*sqrt(tda3));
+                const double tda10 = 3.0*tda9;
+                const double tda11 = tda10*tda8;
+                const double tda12 = -rx0*tda11 + tda5;
+                const double tda13 = rxx0*tda4;
+                const double tda14 = -rx1*tda11 - tda13;
+                const double tda15 = tda4*v_rxx1;
+                const double tda16 = tda4*v_rxx0;
+                const double tda17 = tda11*v_rx2;
+                const double tda18 = rx0*tda15 - rx1*tda16 - rx2*tda17 + tda12*v_rx0 + tda14*v_rx1;
+                const double tda19 = P_EI*tda18;
+                const double tda20 = rxx2*tda4;
+                const double tda21 = rx0*rxx2;
+                const double tda22 = rx2*rxx0 - tda21;
+                const double tda23 = tda10*tda22;
+                const double tda24 = -rx0*tda23 - tda20;
+                const double tda25 = -rx2*tda23 + tda13;
+                const double tda26 = tda4*v_rxx2;
+                const double tda27 = tda23*v_rx1;
+                const double tda28 = -rx0*tda26 - rx1*tda27 + rx2*tda16 + tda24*v_rx0 + tda25*v_rx2;
+                const double tda29 = P_EI*tda28;
+                const double tda30 = rx1*rxx2;
+                const double tda31 = rx2*rxx1;
+                const double tda32 = tda30 - tda31;
+                const double tda33 = tda10*tda32;
+                const double tda34 = -rx1*tda33 + tda20;
+                const double tda35 = -rx2*tda33 - tda5;
+                const double tda36 = tda33*v_rx0;
+                const double tda37 = -rx0*tda36 + rx1*tda26 - rx2*tda15 + tda34*v_rx1 + tda35*v_rx2;
+                const double tda38 = P_EI*tda37;
+                const double tda39 = tda33*tda38;
+                const double tda40 = tda23*tda29;
+                const double tda41 = tda11*tda19;
+                const double tda42 = tda19*tda4;
+                const double tda43 = tda38*tda4;
+                const double tda44 = tda29*tda4;
+                const double tda45 = 9.0*P_EI/pow(tda3, 5.0);
+                const double tda46 = P_EI*tda34;
+                const double tda47 = rx0*tda33;
+                const double tda48 = P_EI*tda24;
+                const double tda49 = rx1*tda23;
+                const double tda50 = P_EI*tda35;
+                const double tda51 = P_EI*tda12;
+                const double tda52 = rx2*tda11;
+                const double tda53 = tda4*tda51;
+                const double tda54 = 3.0*P_EI/(tda3*tda3*tda3*tda3);
+                const double tda55 = rx0*tda54;
+                const double tda56 = tda32*tda55;
+                const double tda57 = P_EI*tda25;
+                const double tda58 = P_EI*tda14;
+                const double tda59 = tda4*tda58;
+                const double tda60 = rx1*rx2;
+                const double tda61 = tda54*tda60;
+                const double tda62 = tda4*tda46;
+                const double tda63 = rx2*tda4;
+                const double tda64 = rx0*tda4;
+                const double tda65 = P_EI/(tda3*tda3*tda3);
+                const double tda66 = tda1*tda65;
+                const double tda67 = tda2*tda65;
+                const double tda68 = rx0*tda65;
+                const double tda69 = tda0*tda65;
+                const double tda70 = 1.0/(tda3*tda3*tda3*sqrt(tda3));
+                const double tda71 = 6.0*tda9;
+                const double tda72 = 15.0*tda0*tda70*tda8 - tda11 - tda6*tda71;
+                const double tda73 = rx1*tda10;
+                const double tda74 = rxx1*tda73;
+                const double tda75 = rx0*tda10;
+                const double tda76 = rxx0*tda75;
+                const double tda77 = 15.0*tda70;
+                const double tda78 = rx0*tda77;
+                const double tda79 = rx1*tda78;
+                const double tda80 = -tda74 + tda76 + tda79*tda8;
+                const double tda81 = tda0*tda10;
+                const double tda82 = tda10*tda31;
+                const double tda83 = rx0*tda73;
+                const double tda84 = rx2*tda78;
+                const double tda85 = tda8*tda84;
+                const double tda86 = tda15 + tda72*v_rx0 + tda80*v_rx1 - tda81*v_rxx1 - tda82*v_rx2 + tda83*v_rxx0 + tda85*v_rx2;
+                const double tda87 = tda0*tda77;
+                const double tda88 = tda21*tda71 + tda22*tda87 - tda23;
+                const double tda89 = rx2*rxx2*tda10;
+                const double tda90 = tda22*tda84 - tda76 + tda89;
+                const double tda91 = rx2*tda75;
+                const double tda92 = tda10*tda30;
+                const double tda93 = tda22*tda79;
+                const double tda94 = -tda26 + tda81*v_rxx2 + tda88*v_rx0 + tda90*v_rx2 - tda91*v_rxx0 + tda92*v_rx1 + tda93*v_rx1;
+                const double tda95 = tda10*tda21;
+                const double tda96 = tda32*tda79;
+                const double tda97 = -tda95 + tda96;
+                const double tda98 = tda10*tda6;
+                const double tda99 = tda32*tda84;
+                const double tda100 = tda98 + tda99;
+                const double tda101 = tda83*v_rxx2;
+                const double tda102 = tda91*v_rxx1;
+                const double tda103 = tda32*tda87;
+                const double tda104 = tda100*v_rx2 - tda101 + tda102 + tda103*v_rx0 - tda36 + tda97*v_rx1;
+                const double tda105 = P_EI*tda47;
+                const double tda106 = tda1*tda77;
+                const double tda107 = tda106*tda8 - tda11 + tda7*tda71;
+                const double tda108 = tda1*tda10;
+                const double tda109 = rx2*rxx0;
+                const double tda110 = tda10*tda109;
+                const double tda111 = tda60*tda77;
+                const double tda112 = tda111*tda8;
+                const double tda113 = tda107*v_rx1 + tda108*v_rxx0 + tda110*v_rx2 + tda112*v_rx2 - tda16 + tda80*v_rx0 - tda83*v_rxx1;
+                const double tda114 = tda92 + tda93;
+                const double tda115 = tda10*tda7;
+                const double tda116 = tda111*tda22;
+                const double tda117 = -tda115 + tda116;
+                const double tda118 = tda10*tda60;
+                const double tda119 = tda118*v_rxx0;
+                const double tda120 = tda106*tda22;
+                const double tda121 = tda101 + tda114*v_rx0 + tda117*v_rx2 - tda119 + tda120*v_rx1 - tda27;
+                const double tda122 = tda19*tda80;
+                const double tda123 = 15.0*tda1*tda32*tda70 - tda30*tda71 - tda33;
+                const double tda124 = tda111*tda32 + tda74 - tda89;
+                const double tda125 = -tda108*v_rxx2 + tda118*v_rxx1 + tda123*v_rx1 + tda124*v_rx2 + tda26 - tda95*v_rx0 + tda96*v_rx0;
+                const double tda126 = -tda82 + tda85;
+                const double tda127 = tda110 + tda112;
+                const double tda128 = tda2*tda77;
+                const double tda129 = tda128*tda8;
+                const double tda130 = -tda102 + tda119 + tda126*v_rx0 + tda127*v_rx1 + tda129*v_rx2 - tda17;
+                const double tda131 = -tda109*tda71 + 15.0*tda2*tda22*tda70 - tda23;
+                const double tda132 = tda10*tda2;
+                const double tda133 = -tda115*v_rx1 + tda116*v_rx1 + tda131*v_rx2 - tda132*v_rxx0 + tda16 + tda90*v_rx0 + tda91*v_rxx2;
+                const double tda134 = tda29*tda90;
+                const double tda135 = tda128*tda32 + tda31*tda71 - tda33;
+                const double tda136 = -tda118*v_rxx2 + tda124*v_rx1 + tda132*v_rxx1 + tda135*v_rx2 - tda15 + tda98*v_rx0 + tda99*v_rx0;
+                const double tda137 = -tda4;
+                const double tda138 = tda108 + tda137;
+                const double tda139 = tda118*v_rx2 + tda83*v_rx0;
+                const double tda140 = tda138*v_rx1 + tda139;
+                const double tda141 = tda132 + tda137;
+                const double tda142 = -tda141;
+                const double tda143 = tda118*v_rx1 + tda91*v_rx0;
+                const double tda144 = tda142*v_rx2 - tda143;
+                const double tda145 = tda29*tda91;
+                const double tda146 = tda19*tda83;
+                const double tda147 = -tda145 + tda146;
+                const double tda148 = tda137 + tda81;
+                const double tda149 = -tda148;
+                const double tda150 = tda83*v_rx1 + tda91*v_rx2;
+                const double tda151 = tda149*v_rx0 - tda150;
+                const double tda152 = tda141*v_rx2 + tda143;
+                const double tda153 = tda38*tda91;
+                const double tda154 = tda148*v_rx0 + tda150;
+                const double tda155 = tda38*tda83;
+                const double tda156 = -tda138;
+                const double tda157 = -tda139 + tda156*v_rx1;
+                const double tda158 = P_EI*tda49;
+                const double tda159 = tda124*tda38;
+                const double tda160 = tda118*tda29;
+                const double tda161 = tda118*tda38;
+                const double tda162 = tda29*tda83;
+                const double tda163 = P_EI*tda52;
+                const double tda164 = tda118*tda19;
+                const double tda165 = tda19*tda91;
+                const double tda166 = -tda161;
+                const double tda167 = tda145 + tda166;
+                const double tda168 = P_EI*tda63;
+                const double tda169 = P_EI*rx1*tda4;
+                const double tda170 = P_EI*tda64;
+                g[0] = -rx0*tda39 + tda12*tda19 + tda24*tda29;
+                g[1] = -rx1*tda40 + tda14*tda19 + tda34*tda38;
+                g[2] = -rx2*tda41 + tda25*tda29 + tda35*tda38;
+                g[3] = P_EI*rx2*tda28*tda4 - rx1*tda42;
+                g[4] = rx0*tda42 - rx2*tda43;
+                g[5] = P_EI*rx1*tda37*tda4 - rx0*tda44;
+                Hv[0][0] = P_EI*(tda12*tda12) + P_EI*(tda24*tda24) + tda0*(tda32*tda32)*tda45;
+                Hv[0][1] = P_EI*tda12*tda14 - tda46*tda47 - tda48*tda49;
+                Hv[0][2] = P_EI*tda24*tda25 - tda47*tda50 - tda51*tda52;
+                Hv[0][3] = P_EI*rx2*tda24*tda4 - rx1*tda53;
+                Hv[0][4] = rx0*tda53 + rx2*tda56;
+                Hv[0][5] = -rx0*tda4*tda48 - rx1*tda56;
+                Hv[1][1] = P_EI*(tda14*tda14) + P_EI*(tda34*tda34) + tda1*(tda22*tda22)*tda45;
+                Hv[1][2] = P_EI*tda34*tda35 - tda49*tda57 - tda52*tda58;
+                Hv[1][3] = -rx1*tda59 - tda22*tda61;
+                Hv[1][4] = rx0*tda59 - rx2*tda62;
+                Hv[1][5] = rx1*tda22*tda55 + rx1*tda62;
+                Hv[2][2] = P_EI*(tda25*tda25) + P_EI*(tda35*tda35) + tda2*tda45*(tda8*tda8);
+                Hv[2][3] = tda57*tda63 + tda61*tda8;
+                Hv[2][4] = -rx2*tda55*tda8 - tda50*tda63;
+                Hv[2][5] = P_EI*rx1*tda35*tda4 - tda57*tda64;
+                Hv[3][3] = tda66 + tda67;
+                Hv[3][4] = -rx1*tda68;
+                Hv[3][5] = -rx2*tda68;
+                Hv[4][4] = tda67 + tda69;
+                Hv[4][5] = -tda60*tda65;
+                Hv[5][5] = tda66 + tda69;
+                Hq[0][0] = tda103*tda38 - tda104*tda105 + tda19*tda72 + tda29*tda88 - tda39 + tda48*tda94 + tda51*tda86;
+                Hq[0][1] = -tda105*tda125 + tda113*tda51 + tda114*tda29 + tda121*tda48 + tda122 - tda38*tda95 + tda38*tda96;
+                Hq[0][2] = -tda105*tda136 + tda126*tda19 + tda130*tda51 + tda133*tda48 + tda134 + tda38*tda98 + tda38*tda99;
+                Hq[0][3] = tda140*tda51 + tda144*tda48 + tda147;
+                Hq[0][4] = -tda105*tda152 + tda149*tda19 + tda151*tda51 + tda153;
+                Hq[0][5] = P_EI*tda148*tda28 + P_EI*tda154*tda24 - tda105*tda157 - tda155;
+                Hq[1][0] = tda104*tda46 + tda122 - tda158*tda94 + tda29*tda92 + tda29*tda93 + tda38*tda97 + tda58*tda86;
+                Hq[1][1] = tda107*tda19 + tda113*tda58 + tda120*tda29 - tda121*tda158 + tda123*tda38 + tda125*tda46 - tda40;
+                Hq[1][2] = -tda115*tda29 + tda116*tda29 + tda127*tda19 + tda130*tda58 - tda133*tda158 + tda136*tda46 + tda159;
+                Hq[1][3] = P_EI*tda138*tda18 + P_EI*tda14*tda140 - tda144*tda158 - tda160;
+                Hq[1][4] = -tda146 + tda151*tda58 + tda152*tda46 + tda161;
+                Hq[1][5] = -tda154*tda158 + tda156*tda38 + tda157*tda46 + tda162;
+                Hq[2][0] = tda100*tda38 + tda104*tda50 + tda134 - tda163*tda86 - tda19*tda82 + tda19*tda85 + tda57*tda94;
+                Hq[2][1] = tda110*tda19 + tda112*tda19 - tda113*tda163 + tda117*tda29 + tda121*tda57 + tda125*tda50 + tda159;
+                Hq[2][2] = tda129*tda19 - tda130*tda163 + tda131*tda29 + tda133*tda57 + tda135*tda38 + tda136*tda50 - tda41;
+                Hq[2][3] = -tda140*tda163 + tda142*tda29 + tda144*tda57 + tda164;
+                Hq[2][4] = P_EI*tda141*tda37 + P_EI*tda152*tda35 - tda151*tda163 - tda165;
+                Hq[2][5] = tda154*tda57 + tda157*tda50 + tda167;
+                Hq[3][0] = tda147 + tda168*tda94 - tda169*tda86;
+                Hq[3][1] = P_EI*rx2*tda121*tda4 + 3.0*P_EI*tda1*tda18*tda9 - tda113*tda169 - tda160 - tda42;
+                Hq[3][2] = -tda130*tda169 - tda132*tda29 + tda133*tda168 + tda164 + tda44;
+                Hq[3][3] = P_EI*rx2*tda144*tda4 - tda140*tda169;
+                Hq[3][4] = -tda151*tda169;
+                Hq[3][5] = tda154*tda168;
+                Hq[4][0] = -tda104*tda168 + tda153 + tda170*tda86 - tda19*tda81 + tda42;
+                Hq[4][1] = P_EI*rx0*tda113*tda4 - tda125*tda168 - tda146 - tda166;
+                Hq[4][2] = P_EI*rx0*tda130*tda4 + 3.0*P_EI*tda2*tda37*tda9 - tda136*tda168 - tda165 - tda43;
+                Hq[4][3] = tda140*tda170;
+                Hq[4][4] = tda151*tda170 - tda152*tda168;
+                Hq[4][5] = -tda157*tda168;
+                Hq[5][0] = P_EI*rx1*tda104*tda4 + 3.0*P_EI*tda0*tda28*tda9 - tda155 - tda170*tda94 - tda44;
+                Hq[5][1] = -tda108*tda38 - tda121*tda170 + tda125*tda169 + tda162 + tda43;
+                Hq[5][2] = -tda133*tda170 + tda136*tda169 + tda167;
+                Hq[5][3] = -tda144*tda170;
+                Hq[5][4] = tda152*tda169;
+                Hq[5][5] = P_EI*rx1*tda157*tda4 - tda154*tda170;
+
+                for (int a = 0; a < 6; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][4], tv[3][4];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 12;
+                            double *restrict rv = Dve + (i * 3 + k) * 12;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }

@@ -8,4 +8,6 @@ void spatial_cable_mass(int n, const double *restrict par, double *restrict M);
 void spatial_cable_distributed_load(int n, const double *restrict par, const double *restrict p, double *restrict Q);
 void spatial_cable_shape(int npts, const double *restrict xi, const double *restrict pe, double *restrict s);
 void spatial_cable_stress(int n, int npts, const double *restrict xi, const double *restrict q, const double *restrict q0, const double *restrict par, double *restrict out);
+void spatial_cable_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P);
+void spatial_cable_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv);
 void spatial_cable_sizes(int out[6]);

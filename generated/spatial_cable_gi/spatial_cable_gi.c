@@ -26,7 +26,7 @@
  * In the energy and force kernels the short gather/scatter loops (u = (B ⊗ I) q, f += (B ⊗ I)ᵀ g) carry
  * "#pragma GCC unroll" (gcc ≥ 8, clang): at -O2 gcc leaves them rolled; unrolled, the force kernels run
  * 1.2–1.4× faster. The Jacobian kernels keep them rolled (unrolled, the 48-DOF one ran 1.3× slower).
- * Spec hash: aaa6cbbabe29fc5c12cd741b8e1c432b6cf497b0d1ceaabb28d2e20fec75d8dd
+ * Spec hash: caab2595459f847370d50e829f8c93503f08929a9b70182dab9ce88f0bc23499
  */
 #include <math.h>
 #include <string.h>
@@ -972,6 +972,623 @@ void spatial_cable_gi_stress(int n, int npts, const double *restrict xi, const d
                     o[2] = de0;
                     o[3] = sig[0];
                 }
+            }
+        }
+    }
+}
+
+/* Kelvin–Voigt damping: the dissipation potential Ψ = Σ_t α_t Σ_p wJ_p ½ ėᵀ D_t ė at velocities v, with
+ * ė = (∂e/∂u) u̇ the rates of the term's measures (a magnitude term: of its smooth vector, D = k I) and D_t
+ * its stiffness, so the viscous stress is α_t D_t ė (Chrono's σ_v = α C : Ė; a beam's N_v = α EA ε̇,
+ * M_v = α EI κ̇, Exudyn's axialDamping = α EA, bendingDamping = α EI). alpha[n][2]: α_t per element
+ * (axial, bending), a time. D = ∂Ψ/∂v (the damping force, D[n][12]);
+ * P[n] = Ψ_e (vᵀD = 2Ψ is the dissipated power). */
+void spatial_cable_gi_damping(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict P)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 12;
+        memset(De, 0, sizeof(double) * 12);
+        double Pe = 0.0;
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            spatial_cable_gi_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2 */
+                double u[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2 */
+                double uv[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+
+                (void)e0_axial_0;
+
+                double g[3];
+                const double tda0 = 1.0/(sqrt((rx0*rx0) + (rx1*rx1) + (rx2*rx2)));
+                const double tda1 = rx0*tda0;
+                const double tda2 = rx1*tda0;
+                const double tda3 = rx2*tda0;
+                const double tda4 = tda1*v_rx0 + tda2*v_rx1 + tda3*v_rx2;
+                const double tda5 = P_EA*tda4;
+                const double Pqp = (0.5)*P_EA*(tda4*tda4);
+                g[0] = tda1*tda5;
+                g[1] = tda2*tda5;
+                g[2] = tda3*tda5;
+
+                const double c = wJ[p] * ae[0];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ²) with e = √(κ²); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            spatial_cable_gi_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, rxx0, rxx1, rxx2 */
+                double u[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double rxx0 = u[3];
+                const double rxx1 = u[4];
+                const double rxx2 = u[5];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_rxx0, v_rxx1, v_rxx2 */
+                double uv[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_rxx0 = uv[3];
+                const double v_rxx1 = uv[4];
+                const double v_rxx2 = uv[5];
+
+                (void)e0_bending_0;
+
+                double g[6];
+                const double tda0 = (rx0*rx0) + (rx1*rx1) + (rx2*rx2);
+                const double tda1 = 1.0/(tda0);
+                const double tda2 = rxx1*tda1;
+                const double tda3 = 2.0/(tda0*tda0);
+                const double tda4 = tda3*(rx0*rxx1 - rx1*rxx0);
+                const double tda5 = -rx0*tda4 + tda2;
+                const double tda6 = rxx0*tda1;
+                const double tda7 = -rx1*tda4 - tda6;
+                const double tda8 = rx0*tda1;
+                const double tda9 = tda1*v_rxx0;
+                const double tda10 = rx2*tda4;
+                const double tda11 = -rx1*tda9 - tda10*v_rx2 + tda5*v_rx0 + tda7*v_rx1 + tda8*v_rxx1;
+                const double tda12 = (0.5)*P_EI;
+                const double tda13 = rxx2*tda1;
+                const double tda14 = tda3*(-rx0*rxx2 + rx2*rxx0);
+                const double tda15 = -rx0*tda14 - tda13;
+                const double tda16 = -rx2*tda14 + tda6;
+                const double tda17 = rx1*tda14;
+                const double tda18 = rx2*tda9 + tda15*v_rx0 + tda16*v_rx2 - tda17*v_rx1 - tda8*v_rxx2;
+                const double tda19 = tda3*(rx1*rxx2 - rx2*rxx1);
+                const double tda20 = -rx1*tda19 + tda13;
+                const double tda21 = -rx2*tda19 - tda2;
+                const double tda22 = rx1*tda1;
+                const double tda23 = rx2*tda1;
+                const double tda24 = rx0*tda19;
+                const double tda25 = tda20*v_rx1 + tda21*v_rx2 + tda22*v_rxx2 - tda23*v_rxx1 - tda24*v_rx0;
+                const double tda26 = P_EI*tda11;
+                const double tda27 = P_EI*tda18;
+                const double tda28 = P_EI*tda25;
+                const double Pqp = (tda11*tda11)*tda12 + tda12*(tda18*tda18) + tda12*(tda25*tda25);
+                g[0] = tda15*tda27 - tda24*tda28 + tda26*tda5;
+                g[1] = -tda17*tda27 + tda20*tda28 + tda26*tda7;
+                g[2] = -tda10*tda26 + tda16*tda27 + tda21*tda28;
+                g[3] = P_EI*rx2*tda1*tda18 - tda22*tda26;
+                g[4] = -tda23*tda28 + tda26*tda8;
+                g[5] = P_EI*rx1*tda1*tda25 - tda27*tda8;
+
+                const double c = wJ[p] * ae[1];
+                Pe += c * Pqp;
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+            }
+        }
+        P[el] = Pe;
+    }
+}
+
+/* The damping force D (as spatial_cable_gi_damping) and its exact Jacobians Dq = ∂D/∂q (not symmetric: the strain
+ * rates depend on q) and Dv = ∂D/∂v (symmetric), Σ_t α_t Σ_p wJ_p (B_d ⊗ I)ᵀ H (B_e ⊗ I) with H = ∂d/∂u,
+ * ∂d/∂u̇ of the local damping force d = (∂e/∂u)ᵀ D_t ė. Dq, Dv: [n][12][12], row-major. */
+void spatial_cable_gi_damping_jacobian(int n, const double *restrict q, const double *restrict v, const double *restrict e0, const double *restrict par, const double *restrict alpha, double *restrict D, double *restrict Dq, double *restrict Dv)
+{
+    for (int el = 0; el < n; ++el) {
+        const double *restrict qe = q + (long)el * 12;
+        const double *restrict e0e = e0 + (long)el * 8;
+        const double *restrict pe = par + (long)el * 4;
+        const double P_L = pe[0];
+        const double P_EA = pe[1];
+        const double P_EI = pe[2];
+        const double P_rhoA = pe[3];
+        (void)P_L; (void)P_EA; (void)P_EI; (void)P_rhoA;  /* not every kernel needs every parameter */
+        const double *restrict ve = v + (long)el * 12;
+        const double *restrict ae = alpha + (long)el * 2;
+        double *restrict De = D + (long)el * 12;
+        double *restrict Dqe = Dq + (long)el * 144;
+        double *restrict Dve = Dv + (long)el * 144;
+        memset(De, 0, sizeof(double) * 12);
+        memset(Dqe, 0, sizeof(double) * 144);
+        memset(Dve, 0, sizeof(double) * 144);
+        /* axial: W = ½ (e − e0)ᵀ D (e − e0), e = (ε); 5-point Gauss–Legendre on [0, L] (exact to degree 9) */
+        {
+            double B[5][1][4], wJ[5];
+            spatial_cable_gi_tables_axial(pe, B, wJ);
+            for (int p = 0; p < 5; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2 */
+                double u[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double e0_axial_0 = e0e[0 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2 */
+                double uv[3];
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+
+                (void)e0_axial_0;
+
+                double g[3], Hv[3][3], Hq[3][3];
+                const double tda0 = (rx0*rx0);
+                const double tda1 = (rx1*rx1);
+                const double tda2 = (rx2*rx2);
+                const double tda3 = tda0 + tda1 + tda2;
+                const double tda4 = 1.0/(sqrt(tda3));
+                const double tda5 = rx0*tda4*v_rx0 + rx1*tda4*v_rx1 + rx2*tda4*v_rx2;
+                const double tda6 = P_EA*tda4;
+                const double tda7 = tda5*tda6;
+                const double tda8 = P_EA/tda3;
+                const double tda9 = rx0*tda8;
+                const double tda10 = rx1*rx2;
+                const double tda11 = 1.0/(tda3*sqrt(tda3));
+                const double tda12 = tda0*tda11;
+                const double tda13 = tda11*v_rx1;
+                const double tda14 = rx0*rx1;
+                const double tda15 = tda11*v_rx2;
+                const double tda16 = rx0*rx2;
+                const double tda17 = -tda12*v_rx0 - tda13*tda14 - tda15*tda16 + tda4*v_rx0;
+                const double tda18 = P_EA*tda5;
+                const double tda19 = tda11*v_rx0;
+                const double tda20 = -tda1*tda13 - tda10*tda15 - tda14*tda19 + tda4*v_rx1;
+                const double tda21 = tda11*tda18;
+                const double tda22 = tda14*tda21;
+                const double tda23 = -tda10*tda13 - tda15*tda2 - tda16*tda19 + tda4*v_rx2;
+                const double tda24 = tda16*tda21;
+                const double tda25 = tda10*tda21;
+                g[0] = rx0*tda7;
+                g[1] = rx1*tda7;
+                g[2] = rx2*tda7;
+                Hv[0][0] = tda0*tda8;
+                Hv[0][1] = rx1*tda9;
+                Hv[0][2] = rx2*tda9;
+                Hv[1][1] = tda1*tda8;
+                Hv[1][2] = tda10*tda8;
+                Hv[2][2] = tda2*tda8;
+                Hq[0][0] = rx0*tda17*tda6 - tda12*tda18 + tda7;
+                Hq[0][1] = P_EA*rx0*tda20*tda4 - tda22;
+                Hq[0][2] = P_EA*rx0*tda23*tda4 - tda24;
+                Hq[1][0] = P_EA*rx1*tda17*tda4 - tda22;
+                Hq[1][1] = rx1*tda20*tda6 - tda1*tda21 + tda7;
+                Hq[1][2] = P_EA*rx1*tda23*tda4 - tda25;
+                Hq[2][0] = P_EA*rx2*tda17*tda4 - tda24;
+                Hq[2][1] = P_EA*rx2*tda20*tda4 - tda25;
+                Hq[2][2] = rx2*tda23*tda6 - tda2*tda21 + tda7;
+
+                for (int a = 0; a < 3; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[0];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 1; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 1; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][4], tv[3][4];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 1; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 12;
+                            double *restrict rv = Dve + (i * 3 + k) * 12;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
+            }
+        }
+        /* bending: W = ½ (e − e0)ᵀ D (e − e0), e = (κ²) with e = √(κ²); 3-point Gauss–Legendre on [0, L] (exact to degree 5) */
+        {
+            double B[3][2][4], wJ[3];
+            spatial_cable_gi_tables_bending(pe, B, wJ);
+            for (int p = 0; p < 3; ++p) {
+                /* local quantities u = (B ⊗ I) q: rx0, rx1, rx2, rxx0, rxx1, rxx2 */
+                double u[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * qe[i * 3 + k];
+                        u[d * 3 + k] = s;
+                    }
+                const double rx0 = u[0];
+                const double rx1 = u[1];
+                const double rx2 = u[2];
+                const double rxx0 = u[3];
+                const double rxx1 = u[4];
+                const double rxx2 = u[5];
+                const double e0_bending_0 = e0e[5 + p * 1 + 0];
+
+                /* their rates u̇ = (B ⊗ I) v: v_rx0, v_rx1, v_rx2, v_rxx0, v_rxx1, v_rxx2 */
+                double uv[6];
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int i = 0; i < 4; ++i) s += B[p][d][i] * ve[i * 3 + k];
+                        uv[d * 3 + k] = s;
+                    }
+                const double v_rx0 = uv[0];
+                const double v_rx1 = uv[1];
+                const double v_rx2 = uv[2];
+                const double v_rxx0 = uv[3];
+                const double v_rxx1 = uv[4];
+                const double v_rxx2 = uv[5];
+
+                (void)e0_bending_0;
+
+                double g[6], Hv[6][6], Hq[6][6];
+                const double tda0 = (rx0*rx0);
+                const double tda1 = (rx1*rx1);
+                const double tda2 = (rx2*rx2);
+                const double tda3 = tda0 + tda1 + tda2;
+                const double tda4 = 1.0/(tda3);
+                const double tda5 = rxx1*tda4;
+                const double tda6 = rx0*rxx1;
+                const double tda7 = rx1*rxx0;
+                const double tda8 = tda6 - tda7;
+                const double tda9 = 1.0/(tda3*tda3);
+                const double tda10 = 2.0*tda9;
+                const double tda11 = tda10*tda8;
+                const double tda12 = -rx0*tda11 + tda5;
+                const double tda13 = rxx0*tda4;
+                const double tda14 = -rx1*tda11 - tda13;
+                const double tda15 = tda4*v_rxx1;
+                const double tda16 = tda4*v_rxx0;
+                const double tda17 = tda11*v_rx2;
+                const double tda18 = rx0*tda15 - rx1*tda16 - rx2*tda17 + tda12*v_rx0 + tda14*v_rx1;
+                const double tda19 = P_EI*tda18;
+                const double tda20 = rxx2*tda4;
+                const double tda21 = rx0*rxx2;
+                const double tda22 = rx2*rxx0 - tda21;
+                const double tda23 = tda10*tda22;
+                const double tda24 = -rx0*tda23 - tda20;
+                const double tda25 = -rx2*tda23 + tda13;
+                const double tda26 = tda4*v_rxx2;
+                const double tda27 = tda23*v_rx1;
+                const double tda28 = -rx0*tda26 - rx1*tda27 + rx2*tda16 + tda24*v_rx0 + tda25*v_rx2;
+                const double tda29 = P_EI*tda28;
+                const double tda30 = rx1*rxx2;
+                const double tda31 = rx2*rxx1;
+                const double tda32 = tda30 - tda31;
+                const double tda33 = tda10*tda32;
+                const double tda34 = -rx1*tda33 + tda20;
+                const double tda35 = -rx2*tda33 - tda5;
+                const double tda36 = tda33*v_rx0;
+                const double tda37 = -rx0*tda36 + rx1*tda26 - rx2*tda15 + tda34*v_rx1 + tda35*v_rx2;
+                const double tda38 = P_EI*tda37;
+                const double tda39 = tda33*tda38;
+                const double tda40 = tda23*tda29;
+                const double tda41 = tda11*tda19;
+                const double tda42 = tda19*tda4;
+                const double tda43 = tda38*tda4;
+                const double tda44 = tda29*tda4;
+                const double tda45 = 4.0*P_EI/(tda3*tda3*tda3*tda3);
+                const double tda46 = P_EI*tda34;
+                const double tda47 = P_EI*tda24;
+                const double tda48 = P_EI*tda9;
+                const double tda49 = rx0*tda48;
+                const double tda50 = 2.0*tda32;
+                const double tda51 = tda49*tda50;
+                const double tda52 = P_EI*tda12;
+                const double tda53 = tda4*tda52;
+                const double tda54 = 1.0/(tda3*tda3*tda3);
+                const double tda55 = P_EI*tda54;
+                const double tda56 = rx0*tda55;
+                const double tda57 = tda50*tda56;
+                const double tda58 = 2.0*tda48;
+                const double tda59 = rx1*tda22;
+                const double tda60 = tda58*tda59;
+                const double tda61 = rx2*tda8;
+                const double tda62 = tda58*tda61;
+                const double tda63 = P_EI*tda14;
+                const double tda64 = tda4*tda63;
+                const double tda65 = rx1*rx2;
+                const double tda66 = 2.0*tda55*tda65;
+                const double tda67 = tda4*tda46;
+                const double tda68 = 2.0*tda56;
+                const double tda69 = P_EI*tda25;
+                const double tda70 = rx2*tda4;
+                const double tda71 = P_EI*tda35;
+                const double tda72 = rx0*tda4;
+                const double tda73 = tda1*tda48;
+                const double tda74 = tda2*tda48;
+                const double tda75 = tda0*tda48;
+                const double tda76 = 4.0*tda9;
+                const double tda77 = 8.0*tda0*tda54*tda8 - tda11 - tda6*tda76;
+                const double tda78 = rx1*tda10;
+                const double tda79 = rxx1*tda78;
+                const double tda80 = rx0*tda10;
+                const double tda81 = rxx0*tda80;
+                const double tda82 = 8.0*tda54;
+                const double tda83 = rx0*tda82;
+                const double tda84 = rx1*tda83;
+                const double tda85 = -tda79 + tda8*tda84 + tda81;
+                const double tda86 = tda0*tda10;
+                const double tda87 = tda10*tda31;
+                const double tda88 = rx0*tda78;
+                const double tda89 = rx2*tda83;
+                const double tda90 = tda8*tda89;
+                const double tda91 = tda15 + tda77*v_rx0 + tda85*v_rx1 - tda86*v_rxx1 - tda87*v_rx2 + tda88*v_rxx0 + tda90*v_rx2;
+                const double tda92 = tda0*tda82;
+                const double tda93 = tda21*tda76 + tda22*tda92 - tda23;
+                const double tda94 = rx2*rxx2*tda10;
+                const double tda95 = tda22*tda89 - tda81 + tda94;
+                const double tda96 = rx2*tda80;
+                const double tda97 = tda10*tda30;
+                const double tda98 = tda22*tda84;
+                const double tda99 = -tda26 + tda86*v_rxx2 + tda93*v_rx0 + tda95*v_rx2 - tda96*v_rxx0 + tda97*v_rx1 + tda98*v_rx1;
+                const double tda100 = tda10*tda21;
+                const double tda101 = tda32*tda84;
+                const double tda102 = -tda100 + tda101;
+                const double tda103 = tda10*tda6;
+                const double tda104 = tda32*tda89;
+                const double tda105 = tda103 + tda104;
+                const double tda106 = tda88*v_rxx2;
+                const double tda107 = tda96*v_rxx1;
+                const double tda108 = tda32*tda92;
+                const double tda109 = tda102*v_rx1 + tda105*v_rx2 - tda106 + tda107 + tda108*v_rx0 - tda36;
+                const double tda110 = tda1*tda82;
+                const double tda111 = -tda11 + tda110*tda8 + tda7*tda76;
+                const double tda112 = tda1*tda10;
+                const double tda113 = rx2*rxx0;
+                const double tda114 = tda10*tda113;
+                const double tda115 = tda65*tda82;
+                const double tda116 = tda115*tda8;
+                const double tda117 = tda111*v_rx1 + tda112*v_rxx0 + tda114*v_rx2 + tda116*v_rx2 - tda16 + tda85*v_rx0 - tda88*v_rxx1;
+                const double tda118 = tda97 + tda98;
+                const double tda119 = tda10*tda7;
+                const double tda120 = tda115*tda22;
+                const double tda121 = -tda119 + tda120;
+                const double tda122 = tda10*tda65;
+                const double tda123 = tda122*v_rxx0;
+                const double tda124 = tda110*tda22;
+                const double tda125 = tda106 + tda118*v_rx0 + tda121*v_rx2 - tda123 + tda124*v_rx1 - tda27;
+                const double tda126 = tda19*tda85;
+                const double tda127 = 8.0*tda1*tda32*tda54 - tda30*tda76 - tda33;
+                const double tda128 = tda115*tda32 + tda79 - tda94;
+                const double tda129 = -tda100*v_rx0 + tda101*v_rx0 - tda112*v_rxx2 + tda122*v_rxx1 + tda127*v_rx1 + tda128*v_rx2 + tda26;
+                const double tda130 = -tda87 + tda90;
+                const double tda131 = tda114 + tda116;
+                const double tda132 = tda2*tda82;
+                const double tda133 = tda132*tda8;
+                const double tda134 = -tda107 + tda123 + tda130*v_rx0 + tda131*v_rx1 + tda133*v_rx2 - tda17;
+                const double tda135 = -tda113*tda76 + 8.0*tda2*tda22*tda54 - tda23;
+                const double tda136 = tda10*tda2;
+                const double tda137 = -tda119*v_rx1 + tda120*v_rx1 + tda135*v_rx2 - tda136*v_rxx0 + tda16 + tda95*v_rx0 + tda96*v_rxx2;
+                const double tda138 = tda29*tda95;
+                const double tda139 = tda132*tda32 + tda31*tda76 - tda33;
+                const double tda140 = tda103*v_rx0 + tda104*v_rx0 - tda122*v_rxx2 + tda128*v_rx1 + tda136*v_rxx1 + tda139*v_rx2 - tda15;
+                const double tda141 = -tda4;
+                const double tda142 = tda112 + tda141;
+                const double tda143 = tda122*v_rx2 + tda88*v_rx0;
+                const double tda144 = tda142*v_rx1 + tda143;
+                const double tda145 = tda136 + tda141;
+                const double tda146 = -tda145;
+                const double tda147 = tda122*v_rx1 + tda96*v_rx0;
+                const double tda148 = tda146*v_rx2 - tda147;
+                const double tda149 = tda29*tda96;
+                const double tda150 = tda19*tda88;
+                const double tda151 = -tda149 + tda150;
+                const double tda152 = tda141 + tda86;
+                const double tda153 = -tda152;
+                const double tda154 = tda88*v_rx1 + tda96*v_rx2;
+                const double tda155 = tda153*v_rx0 - tda154;
+                const double tda156 = tda145*v_rx2 + tda147;
+                const double tda157 = tda38*tda96;
+                const double tda158 = tda152*v_rx0 + tda154;
+                const double tda159 = tda38*tda88;
+                const double tda160 = -tda142;
+                const double tda161 = -tda143 + tda160*v_rx1;
+                const double tda162 = tda128*tda38;
+                const double tda163 = tda122*tda29;
+                const double tda164 = tda122*tda38;
+                const double tda165 = tda29*tda88;
+                const double tda166 = tda122*tda19;
+                const double tda167 = tda19*tda96;
+                const double tda168 = -tda164;
+                const double tda169 = tda149 + tda168;
+                const double tda170 = P_EI*tda70;
+                const double tda171 = P_EI*rx1*tda4;
+                const double tda172 = P_EI*tda72;
+                g[0] = -rx0*tda39 + tda12*tda19 + tda24*tda29;
+                g[1] = -rx1*tda40 + tda14*tda19 + tda34*tda38;
+                g[2] = -rx2*tda41 + tda25*tda29 + tda35*tda38;
+                g[3] = P_EI*rx2*tda28*tda4 - rx1*tda42;
+                g[4] = rx0*tda42 - rx2*tda43;
+                g[5] = P_EI*rx1*tda37*tda4 - rx0*tda44;
+                Hv[0][0] = P_EI*(tda12*tda12) + P_EI*(tda24*tda24) + tda0*(tda32*tda32)*tda45;
+                Hv[0][1] = P_EI*tda12*tda14 - rx0*tda33*tda46 - rx1*tda23*tda47;
+                Hv[0][2] = P_EI*tda24*tda25 - rx2*tda11*tda52 - tda35*tda51;
+                Hv[0][3] = P_EI*rx2*tda24*tda4 - rx1*tda53;
+                Hv[0][4] = rx0*tda53 + rx2*tda57;
+                Hv[0][5] = -rx0*tda4*tda47 - rx1*tda57;
+                Hv[1][1] = P_EI*(tda14*tda14) + P_EI*(tda34*tda34) + tda1*(tda22*tda22)*tda45;
+                Hv[1][2] = P_EI*tda34*tda35 - tda14*tda62 - tda25*tda60;
+                Hv[1][3] = -rx1*tda64 - tda22*tda66;
+                Hv[1][4] = rx0*tda64 - rx2*tda67;
+                Hv[1][5] = rx1*tda67 + tda59*tda68;
+                Hv[2][2] = P_EI*(tda25*tda25) + P_EI*(tda35*tda35) + tda2*tda45*(tda8*tda8);
+                Hv[2][3] = tda66*tda8 + tda69*tda70;
+                Hv[2][4] = -tda61*tda68 - tda70*tda71;
+                Hv[2][5] = P_EI*rx1*tda35*tda4 - tda69*tda72;
+                Hv[3][3] = tda73 + tda74;
+                Hv[3][4] = -rx1*tda49;
+                Hv[3][5] = -rx2*tda49;
+                Hv[4][4] = tda74 + tda75;
+                Hv[4][5] = -tda48*tda65;
+                Hv[5][5] = tda73 + tda75;
+                Hq[0][0] = tda108*tda38 - tda109*tda51 + tda19*tda77 + tda29*tda93 - tda39 + tda47*tda99 + tda52*tda91;
+                Hq[0][1] = -tda100*tda38 + tda101*tda38 + tda117*tda52 + tda118*tda29 + tda125*tda47 + tda126 - tda129*tda51;
+                Hq[0][2] = tda103*tda38 + tda104*tda38 + tda130*tda19 + tda134*tda52 + tda137*tda47 + tda138 - tda140*tda51;
+                Hq[0][3] = tda144*tda52 + tda148*tda47 + tda151;
+                Hq[0][4] = tda153*tda19 + tda155*tda52 - tda156*tda51 + tda157;
+                Hq[0][5] = P_EI*tda152*tda28 + P_EI*tda158*tda24 - tda159 - tda161*tda51;
+                Hq[1][0] = tda102*tda38 + tda109*tda46 + tda126 + tda29*tda97 + tda29*tda98 - tda60*tda99 + tda63*tda91;
+                Hq[1][1] = tda111*tda19 + tda117*tda63 + tda124*tda29 - tda125*tda60 + tda127*tda38 + tda129*tda46 - tda40;
+                Hq[1][2] = -tda119*tda29 + tda120*tda29 + tda131*tda19 + tda134*tda63 - tda137*tda60 + tda140*tda46 + tda162;
+                Hq[1][3] = P_EI*tda14*tda144 + P_EI*tda142*tda18 - tda148*tda60 - tda163;
+                Hq[1][4] = -tda150 + tda155*tda63 + tda156*tda46 + tda164;
+                Hq[1][5] = -tda158*tda60 + tda160*tda38 + tda161*tda46 + tda165;
+                Hq[2][0] = tda105*tda38 + tda109*tda71 + tda138 - tda19*tda87 + tda19*tda90 - tda62*tda91 + tda69*tda99;
+                Hq[2][1] = tda114*tda19 + tda116*tda19 - tda117*tda62 + tda121*tda29 + tda125*tda69 + tda129*tda71 + tda162;
+                Hq[2][2] = tda133*tda19 - tda134*tda62 + tda135*tda29 + tda137*tda69 + tda139*tda38 + tda140*tda71 - tda41;
+                Hq[2][3] = -tda144*tda62 + tda146*tda29 + tda148*tda69 + tda166;
+                Hq[2][4] = P_EI*tda145*tda37 + P_EI*tda156*tda35 - tda155*tda62 - tda167;
+                Hq[2][5] = tda158*tda69 + tda161*tda71 + tda169;
+                Hq[3][0] = tda151 + tda170*tda99 - tda171*tda91;
+                Hq[3][1] = P_EI*rx2*tda125*tda4 + 2.0*P_EI*tda1*tda18*tda9 - tda117*tda171 - tda163 - tda42;
+                Hq[3][2] = -tda134*tda171 - tda136*tda29 + tda137*tda170 + tda166 + tda44;
+                Hq[3][3] = P_EI*rx2*tda148*tda4 - tda144*tda171;
+                Hq[3][4] = -tda155*tda171;
+                Hq[3][5] = tda158*tda170;
+                Hq[4][0] = -tda109*tda170 + tda157 + tda172*tda91 - tda19*tda86 + tda42;
+                Hq[4][1] = P_EI*rx0*tda117*tda4 - tda129*tda170 - tda150 - tda168;
+                Hq[4][2] = P_EI*rx0*tda134*tda4 + 2.0*P_EI*tda2*tda37*tda9 - tda140*tda170 - tda167 - tda43;
+                Hq[4][3] = tda144*tda172;
+                Hq[4][4] = tda155*tda172 - tda156*tda170;
+                Hq[4][5] = -tda161*tda170;
+                Hq[5][0] = P_EI*rx1*tda109*tda4 + 2.0*P_EI*tda0*tda28*tda9 - tda159 - tda172*tda99 - tda44;
+                Hq[5][1] = -tda112*tda38 - tda125*tda172 + tda129*tda171 + tda165 + tda43;
+                Hq[5][2] = -tda137*tda172 + tda140*tda171 + tda169;
+                Hq[5][3] = -tda148*tda172;
+                Hq[5][4] = tda156*tda171;
+                Hq[5][5] = P_EI*rx1*tda161*tda4 - tda158*tda172;
+
+                for (int a = 0; a < 6; ++a)
+                    for (int b = 0; b < a; ++b) Hv[a][b] = Hv[b][a];
+                const double c = wJ[p] * ae[1];
+                for (int i = 0; i < 4; ++i)
+                    for (int k = 0; k < 3; ++k) {
+                        double s = 0.0;
+                        for (int d = 0; d < 2; ++d) s += B[p][d][i] * g[d * 3 + k];
+                        De[i * 3 + k] += c * s;
+                    }
+                /* per row (d, k): tq[l][j] = c Σ_e H[(d,k)][(e,l)] B_e[j], then row (i, k) += B_d[i] tq */
+                for (int d = 0; d < 2; ++d)
+                    for (int k = 0; k < 3; ++k) {
+                        double tq[3][4], tv[3][4];
+                        for (int l = 0; l < 3; ++l)
+                            for (int j = 0; j < 4; ++j) {
+                                double sq = 0.0, sv = 0.0;
+                                for (int e = 0; e < 2; ++e) {
+                                    sq += Hq[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                    sv += Hv[d * 3 + k][e * 3 + l] * B[p][e][j];
+                                }
+                                tq[l][j] = c * sq;
+                                tv[l][j] = c * sv;
+                            }
+                        for (int i = 0; i < 4; ++i) {
+                            const double bi = B[p][d][i];
+                            double *restrict rq = Dqe + (i * 3 + k) * 12;
+                            double *restrict rv = Dve + (i * 3 + k) * 12;
+                            for (int j = 0; j < 4; ++j)
+                                for (int l = 0; l < 3; ++l) {
+                                    rq[j * 3 + l] += bi * tq[l][j];
+                                    rv[j * 3 + l] += bi * tv[l][j];
+                                }
+                        }
+                    }
             }
         }
     }
