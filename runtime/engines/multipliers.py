@@ -30,7 +30,7 @@ import math
 import numpy as np
 import scipy.sparse as sps
 
-from ..errors import SingularModelError
+from ..errors import SettingsError, SingularModelError
 from .base import NonFiniteMatrix, SerialEngine
 
 log = logging.getLogger("ancfgen")
@@ -136,7 +136,10 @@ class MultiplierEngine(SerialEngine):
             self._q_last = q
         return out
 
-    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0, v=None, c_v: float = 0.0):
+        if v is not None:  # physical damping (runtime/system/damping.py: SystemDamping) is not in this engine yet
+            raise SettingsError("physical damping (material or Rayleigh) is not supported with rigid bodies, joints "
+                                "or loads in time yet; remove it, or use the numerical damping of rho_inf < 1")
         s, mb = self.system, self.mb
         q = self.full(x)
         lam = x[self.nx:]

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..system import damping
 from .base import SerialEngine
 
 
 class PythonEngine(SerialEngine):
     name = "python"
     title = "Python"
-    features = frozenset({"static", "dynamic", "eigen", "refresh:reference", "multipliers"})
+    features = frozenset({"static", "dynamic", "eigen", "refresh:reference", "multipliers", "damping"})
 
     @classmethod
     def make(cls, system) -> "PythonEngine":
@@ -29,12 +30,23 @@ class PythonEngine(SerialEngine):
         self._A = None
         self._fact = None
 
-    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0, v=None, c_v: float = 0.0):
+        """f(q), and with velocities ``v`` (free coordinates) also the damping force D(q, v)
+        (runtime/system/damping.py); the iteration matrix then takes c_f (∂D/∂q + c_v ∂D/∂v)."""
         s = self.system
         q = self.full(x)
+        damp = damping.of(s) if v is not None else None
         if not tangent:
-            return s.internal_force(q)[s.free]
+            f = s.internal_force(q)
+            if damp is not None:
+                f += damp.force(q, self.full(v, False))
+            return f[s.free]
         f, Kdata = s.force_and_tangent_data(q)
+        if damp is not None:
+            D, Dq, Dv = damp.force_and_jacobians(q, self.full(v, False))
+            f += D
+            Kdata = Kdata + Dq + c_v * Dv
+        self._symmetric = damp is None or damp.symmetric
         data = Kdata if c_f == 1.0 else Kdata * c_f
         if c_m != 0.0:
             data += c_m * s.M_data
@@ -43,7 +55,8 @@ class PythonEngine(SerialEngine):
 
     def factorise(self) -> None:
         self._fact = None
-        self._fact = self.system.pattern.factor(self._A)  # SingularModelError names the coordinates
+        # SingularModelError names the coordinates; a Kelvin–Voigt ∂D/∂q is not symmetric (no CHOLMOD)
+        self._fact = self.system.pattern.factor(self._A, getattr(self, "_symmetric", True))
 
     def solve(self, b):
         return self._fact.solve(b)

@@ -336,14 +336,16 @@ class Pattern:
             return A
         return sps.csc_matrix((data[:self.size], self.csc_indices, self.csc_indptr), shape=(self.n, self.n)).tocsr()
 
-    def factor(self, data: np.ndarray) -> "Factorization":
-        return Factorization(self, data)
+    def factor(self, data: np.ndarray, symmetric: bool = True) -> "Factorization":
+        """The factors of the matrix in ``data``; ``symmetric=False`` (a damped iteration matrix with the
+        non-symmetric ∂D/∂q) skips CHOLMOD, which would read one triangle only."""
+        return Factorization(self, data, symmetric)
 
 
 class Factorization:
     """LU of the reduced matrix; ``solve(b)`` in the original coordinate order."""
 
-    def __init__(self, pattern: Pattern, data: np.ndarray):
+    def __init__(self, pattern: Pattern, data: np.ndarray, symmetric: bool = True):
         self.p = pattern
         n = pattern.n
         if n == 0:
@@ -356,7 +358,7 @@ class Factorization:
             self.lu, self.piv = lu, piv
         else:
             self.chol = None
-            chol = pattern.cholmod
+            chol = pattern.cholmod if symmetric else None
             if chol is not None:
                 st = chol.factor(data)
                 if st == cholmod.OK:

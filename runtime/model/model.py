@@ -134,6 +134,8 @@ class Model:
     constraints: list = field(default_factory=list)
     time_loads: list = field(default_factory=list)
     rayleigh: tuple[float, float] | None = None  # (α_M, β_K) of C = α_M M + β_K K(q_ref): system/damping.py
+    # Kelvin–Voigt material damping: (set index, α per element and energy term (n_el, n_terms)), system/damping.py
+    material_damping: list[tuple[int, np.ndarray]] = field(default_factory=list)
 
     def __post_init__(self):
         if self.m not in (2, 3):
@@ -416,6 +418,41 @@ class Model:
                                  "coefficient feeds energy in); for target ratios use damping.rayleigh_coefficients")
             coef.append(v)
         self.rayleigh = (coef[0], coef[1])
+
+    def add_material_damping(self, element_set: ElementSet, alpha: float | dict[str, float]) -> None:
+        """Kelvin–Voigt damping of an element set's material, from its generated damping kernels: the
+        dissipation potential Ψ = Σ_t α_t ∫ ½ ėᵀ D_t ė in the rates of the strain measures of each energy
+        term t (D_t its stiffness), so the viscous stress is α_t D_t ė. ``alpha`` (a time, s): one number
+        for every term (Chrono's σ_v = α C : Ė), or {term: α} (beams: {"axial": α_a, "bending": α_b};
+        Exudyn's axialDamping = α_a EA, bendingDamping = α_b EI; terms not named get 0). A mode of circular
+        frequency ω dominated by one term gets ζ ≈ α ω / 2 (docs/damping.md)."""
+        idx = self._set_index(element_set, "add_material_damping")
+        el = element_set.element
+        terms = el.damping_terms
+        if not terms:
+            raise ModelError(f"add_material_damping: element {el.name} has no Kelvin–Voigt damping kernels (plates and "
+                             "the EAS/ANS shells have none yet; an element from an earlier ancfgen: regenerate it); "
+                             "use add_rayleigh_damping instead")
+        if isinstance(alpha, dict):
+            unknown = sorted(set(alpha) - set(terms))
+            if unknown:
+                raise ModelError(f"add_material_damping: {el.name} has no energy term {', '.join(map(repr, unknown))}; "
+                                 f"its terms are {', '.join(map(repr, terms))}")
+            values = [alpha.get(t, 0.0) for t in terms]
+        else:
+            values = [alpha] * len(terms)
+        row = []
+        for t, v in zip(terms, values):
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ModelError(f"material damping α of term {t!r} = {show(v)} is not a number") from None
+            if not math.isfinite(v) or v < 0:
+                raise ModelError(f"material damping α of term {t!r} = {show(v)} must be finite and ≥ 0 (a time in s; "
+                                 "a negative one feeds energy in)")
+            row.append(v)
+        self.material_damping = [(i, a) for i, a in self.material_damping if i != idx]  # the last call counts
+        self.material_damping.append((idx, np.tile(np.array(row), (element_set.n, 1))))
 
     def add_nodal_force(self, node: int, force: Sequence[float], vector: str = "r") -> None:
         """A dead force on the position of a node (or a generalised force on a slope vector)."""

@@ -69,9 +69,15 @@ def energy_series(result) -> dict[str, np.ndarray]:
         out["gravity potential"] = result.gravity
     if result.loads is not None and np.any(result.loads != result.loads[:1]):
         out["dead-load potential −q·F"] = result.loads
-    out["total (conserved)" if result.work is None else "total"] = result.total_energy
+    diss = getattr(result, "dissipated", None)
+    out["total (conserved)" if result.work is None and diss is None else "total"] = result.total_energy
     if result.work is not None:
         out["non-conservative work"] = result.work
+    if diss is not None:  # physical damping: what it took out
+        out["dissipated by damping"] = diss
+    if diss is not None:
+        out["total − work + dissipated (conserved)"] = result.energy_balance() + result.total_energy[:1]
+    elif result.work is not None:
         out["total − work (conserved)"] = result.total_energy - result.work
     return out
 

@@ -27,7 +27,7 @@ from ..engines.base import select
 from ..errors import ConvergenceError
 from ..output.progress import Progress
 from ..output.recorder import DeadLoads, Recorder
-from ..system import validate
+from ..system import damping, validate
 from . import settings
 from .newton import FromIteration, Tolerances, newton as newton_solve
 from .results import DynamicResult, MultibodyOutput, State  # noqa: F401  (re-exported: the result types live in results.py)
@@ -80,7 +80,8 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     loads = DeadLoads.of(system, outputs)  # their potential is recorded through extra outputs
     run = _Run(system, t_end, h, params, newton == "full", Tolerances(atol, rtol, max_iter),
                min_step, outputs + loads.extra, save_every)
-    with select(system, engine, {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set())).lease() as eng:
+    needs = {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set()) | ({"damping"} if damping.of(system) else set())
+    with select(system, engine, needs).lease() as eng:
         fast = "dynamic" in eng.fast_paths and eng.use_fast_paths
         if refresh is None:  # 'corotated' exists in the native engine's C loop only
             refresh = "corotated" if engine == "auto" and newton == "modified" and fast else "reference"
@@ -118,6 +119,9 @@ class _Run:
         self.states: list = []  # all coordinates per saved step (systems with rigid bodies)
         self.violation = 0.0
         self.power: list = []  # the power of the drivers and loads in time, per saved step
+        self.damping = damping.of(system)  # physical damping (None: none), runtime/system/damping.py
+        self.dissipated: list = []  # the energy it dissipated since t = 0, per saved step
+        self.e_diss = 0.0
 
     def error(self, t: float, hs: float, state: State, why: str = "", step: int | None = None) -> ConvergenceError:
         where = f"time step {step + 1}, t = {t:.6g} → {t + hs:.6g}," if step is not None else \
@@ -130,7 +134,8 @@ class _Run:
     def result(self, state: State, steps, iters, facts, reductions, wall0) -> DynamicResult:
         t, o, T, U, V = self.rec.arrays()
         res = DynamicResult(t, o, self.rec.labels, T, U, V, state, steps, iters, facts, reductions,
-                            time.perf_counter() - wall0, loads=self.rec.load_potential())
+                            time.perf_counter() - wall0, loads=self.rec.load_potential(),
+                            dissipated=np.array(self.dissipated) if self.damping is not None else None)
         if self.lam:  # joints: reactions, every coordinate, and the work of the drivers and loads in time
             res.multibody = MultibodyOutput(self.system, np.array(self.lam), np.array(self.states), self.violation,
                                             res.t, np.array(self.power))
@@ -144,9 +149,14 @@ class _Run:
         x, vx = eng.vector(q), eng.vector(v)
         eng.at_time(0.0)
         F = eng.external()
-        x, a = eng.start(x, vx, F)  # consistent initial acceleration: M a0 = F − f(q0) (− Φ_qᵀλ0)
-        f = eng.forces(x, False)
+        damp = self.damping  # with physical damping the forces take the velocities: f(q) + D(q, v)
+        if damp is None:
+            x, a = eng.start(x, vx, F)  # consistent initial acceleration: M a0 = F − f(q0) (− Φ_qᵀλ0)
+        else:
+            a = eng.solve_mass(F - eng.forces(x, False, v=vx))
+        f = eng.forces(x, False) if damp is None else eng.forces(x, False, v=vx)
         wall0 = time.perf_counter()
+        p0 = damp.power(eng.full(x), eng.full(vx, False)) if damp is not None else 0.0
         self.record(eng, 0.0, x, vx)
         t, step_no, iters, facts, reductions = 0.0, 0, 0, 0, 0
         eng.factors_for = None
@@ -168,7 +178,11 @@ class _Run:
             def residual(xk, tangent):
                 # R = M[(1 − α_m) a_k + α_m a_n] + (1 − α_f) f_k + α_f f_n − F (predictor x_k = q_n)
                 ak = (xk - pn) * ib - ca * an
-                fk = eng.forces(xk, tangent, 1 - af, c_m)
+                if damp is not None:  # v_k from Newmark; ∂v_k/∂x_k = γ/(βh)
+                    fk = eng.forces(xk, tangent, 1 - af, c_m, v=vn + hs * ((1 - gamma) * an + gamma * ak),
+                                    c_v=gamma / (beta * hs))
+                else:
+                    fk = eng.forces(xk, tangent, 1 - af, c_m)
                 return eng.mass_times((1 - am) * ak + am * an) + (1 - af) * fk + rc, fk
 
             out = newton_solve(eng, xn, residual, FromIteration(self.full, hs), tol, singular_fails_step=True)
@@ -187,7 +201,11 @@ class _Run:
             x = out.x
             a = (x - pn) * ib - ca * an
             vx = vn + hs * ((1 - gamma) * an + gamma * a)
-            f = eng.forces(x, False)
+            f = eng.forces(x, False) if damp is None else eng.forces(x, False, v=vx)
+            if damp is not None:  # the dissipated energy, ∫ vᵀD dt by the trapezoidal rule
+                p1 = damp.power(eng.full(x), eng.full(vx, False))
+                self.e_diss += 0.5 * hs * (p0 + p1)
+                p0 = p1
             F = F1
             t += hs
             step_no += 1
@@ -202,6 +220,8 @@ class _Run:
     def record(self, eng, t: float, x, v) -> None:
         T = 0.5 * eng.dot(v, eng.mass_times(v))
         self.rec.add(t, eng.values(x, self.outputs), T, eng.strain_energy(x), eng.gravity_potential(x))
+        if self.damping is not None:
+            self.dissipated.append(self.e_diss)
         lam = eng.multipliers(x)
         if lam is not None:  # joint reactions and the position-level violation, per saved step
             self.lam.append(lam)
@@ -220,7 +240,7 @@ class _Run:
                               atol=self.tol.atol, rtol=self.tol.rtol, max_iter=self.tol.max_iter, full=self.full,
                               save_every=self.save_every, outputs=self.outputs, refresh=refresh,
                               record=self.rec.add, progress=self.bar.update, log_reductions=reductions,
-                              chunked=chunked)
+                              chunked=chunked, dissipated=self.dissipated.extend)
         a = out["a"]
         status = out.get("status")
         if status == "initial":

@@ -71,6 +71,8 @@ class DynamicResult:
     wall_time: float
     loads: np.ndarray | None = None  # potential of the other dead loads, −q·(F_ext − Q_g); None: zero
     work: np.ndarray | None = None  # work of non-conservative forces since t = 0; None: there are none
+    # energy dissipated by physical damping since t = 0, ∫ vᵀD dt (Kelvin–Voigt, Rayleigh); None: no damping
+    dissipated: np.ndarray | None = None
 
     @property
     def load_potential(self) -> np.ndarray:
@@ -84,11 +86,13 @@ class DynamicResult:
         return self.kinetic + self.strain + self.load_potential
 
     def energy_balance(self) -> np.ndarray:
-        """E(t) − E(0) − W_nc(t): zero for an exact solution (E = ``total_energy``, W_nc = ``work``)."""
+        """E(t) − E(0) − W_nc(t) + E_d(t): zero for an exact solution (E = ``total_energy``, W_nc = ``work``,
+        E_d = ``dissipated``)."""
         E = self.total_energy
         if not E.size:
             return E
-        return E - E[0] - (self.work if self.work is not None else 0.0)
+        return (E - E[0] - (self.work if self.work is not None else 0.0)
+                + (self.dissipated if self.dissipated is not None else 0.0))
 
     def energy_drift(self) -> float:
         """max |E(t) − E(0) − W_nc(t)| over the run (``energy_balance``)."""
@@ -97,7 +101,8 @@ class DynamicResult:
 
     def energy_scale(self) -> float:
         """The run's largest energy (kinetic, strain, a potential or the work): what a drift is relative to."""
-        parts = [self.kinetic, self.strain, self.gravity] + [a for a in (self.loads, self.work) if a is not None]
+        parts = [self.kinetic, self.strain, self.gravity] + [a for a in (self.loads, self.work, self.dissipated)
+                                                             if a is not None]
         return max((float(np.max(np.abs(a))) for a in parts if a.size), default=0.0)
 
     def __repr__(self) -> str:  # a summary, not the arrays (Jupyter, the REPL)

@@ -234,11 +234,45 @@ class _Context:
         S.use_ldl, S.ldl, S.fact_kind = int(p.banded and kl == ku), ldl, 0
         S.lb = fp("lb", (-(fbuf.ctypes.data + 8 * foff["lb"][0]) % 64) // 8)
         S.pivot_tol = linsolve.PIVOT_TOL
+        self._damping(system, nthr)
         lib.anc_prepare(S)
         S.fact_valid = 0
         self.hist_inc = self.hist_res = None
         self.n_iter = ffi.new("int *")
         self.rot_ready = False
+
+    def _damping(self, system, nthr: int) -> None:
+        """The physical damping of the sets (runtime/system/damping.py): Kelvin–Voigt kernel addresses and α,
+        the Rayleigh blocks α_M M_e + β_K K_e(q0), their work buffers. A Kelvin–Voigt ∂D/∂q is not symmetric,
+        so the band matrix is then factorised by the pivoted LU only (no LDLᵀ)."""
+        from ...system import damping
+        d = damping.of(system)
+        self.S.damped = int(d is not None)
+        if d is None:
+            return
+        ffi, ptr = self.ffi, self.ptr
+        kv = {id(k.s): k for k in d.kv}
+        Cr = d.element_rayleigh() if (d.alpha_m or d.beta_k) else None
+        tb = nthr * BLOCK
+        for k, st in enumerate(system.sets):
+            sc, nd = self.sets[k], st.el.ndof
+            kset = kv.get(id(st))
+            if kset is None and Cr is None:
+                continue
+            if kset is not None:
+                eff = st.el.ffi
+                sc.damping, sc.damping_jac = (int(eff.cast("uintptr_t", eff.addressof(
+                    st.el.lib, st.el.manifest["kernels"][kind]["symbol"]))) for kind in ("damping", "damping_jacobian"))
+                sc.nterms, sc.alpha = kset.alpha.shape[1], ptr(kset.alpha)
+                sc.alphab = ptr(np.zeros(tb * kset.alpha.shape[1]))
+            if Cr is not None:
+                blocks = Cr[k] + (d.alpha_m * st.el.mass(st.par) if d.alpha_m else 0.0)
+                sc.Cr = ptr(np.ascontiguousarray(blocks, dtype=float))
+            sc.ve, sc.De, sc.Pe = ptr(np.zeros(tb * nd)), ptr(np.zeros(tb * nd)), ptr(np.zeros(tb))
+            sc.Dqe, sc.Dve = ptr(np.zeros(tb * nd * nd)), ptr(np.zeros(tb * nd * nd))
+        if not d.symmetric:
+            self.S.use_ldl = 0
+        self.S.vel = ffi.NULL
 
     def rotation_tables(self) -> None:
         """The tables of the co-rotated iteration matrix (refresh='corotated'), built on first use:

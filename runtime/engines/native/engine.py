@@ -30,7 +30,8 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from ...errors import SingularModelError
+from ...errors import SettingsError, SingularModelError
+from ...system import damping
 from ...linalg import cholmod, linsolve
 from ..base import NonFiniteMatrix, SerialEngine
 from .context import (  # noqa: F401  (re-exported: tests and benchmarks reach them here)
@@ -42,7 +43,8 @@ from .context import (  # noqa: F401  (re-exported: tests and benchmarks reach t
 class NativeEngine(SerialEngine):
     name = "native"
     title = "native"
-    features = frozenset({"static", "dynamic", "refresh:reference", "refresh:contraction", "refresh:corotated"})
+    features = frozenset({"static", "dynamic", "refresh:reference", "refresh:contraction", "refresh:corotated",
+                          "damping"})
     fast_paths = frozenset({"static", "dynamic"})
     chunk_steps: int | None = None  # steps per C call of run_dynamic (None: CHUNK_STEPS or CHUNK_STEPS_QUIET)
 
@@ -55,6 +57,12 @@ class NativeEngine(SerialEngine):
                 raise ValueError(f"engine='native' needs a banded pattern (half-bandwidth {system.pattern.kl} here "
                                  "exceeds linsolve.BAND_LIMIT) or CHOLMOD for a sparse one (runtime/linalg/cholmod.py: "
                                  f"{cholmod.INSTALL_HINT}); use engine='auto' or 'python'")
+            return False
+        d = damping.of(system)
+        if d is not None and not d.symmetric and not system.pattern.banded:
+            if explicit:  # CHOLMOD reads one triangle; the non-symmetric ∂D/∂q needs the pivoted LU
+                raise SettingsError("engine='native' runs Kelvin–Voigt damping on banded patterns (beams) only; this "
+                                    "mesh's sparse pattern needs the Python engine's LU: use engine='auto' or 'python'")
             return False
         if explicit:
             _engine()  # let a build error propagate
@@ -70,6 +78,8 @@ class NativeEngine(SerialEngine):
         self._pq = self.ctx.ffi.from_buffer("double[]", self._q)
         self._pf = self.ctx.ffi.from_buffer("double[]", self._f)
         self._status = OK
+        self._v = None  # the all-coordinate velocities of a damped forces() call, and their pointer
+        self._damp = None
         self._lu = None  # the pivoted LU of a matrix CHOLMOD refused (sparse storage)
         self._perm = system.pattern.perm  # band row i holds free coordinate perm[i]
 
@@ -89,9 +99,27 @@ class NativeEngine(SerialEngine):
             eng.ctx.lock.release()
 
     # ------------------------------------------------------------------ primitives
-    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0, v=None, c_v: float = 0.0):
+        """f(q), and with velocities ``v`` (free coordinates) the damping force D(q, v) too, and c_f (∂D/∂q +
+        c_v ∂D/∂v) in the iteration matrix (the C passes' S->vel, S->cv)."""
         ctx, s = self.ctx, self.system
         self._q[s.free] = x  # the fixed coordinates keep their prescribed values
+        if v is not None and ctx.S.damped:
+            if self._v is None:
+                self._v = np.zeros(s.n)
+                self._pv = ctx.ffi.from_buffer("double[]", self._v)
+            self._v[s.free] = v
+            ctx.S.vel, ctx.S.cv = self._pv, float(c_v)
+            self._damp = (None, float(c_v))
+        else:
+            ctx.S.vel, self._damp = ctx.ffi.NULL, None
+        try:
+            return self._forces(tangent, c_f, c_m)
+        finally:
+            ctx.S.vel = ctx.ffi.NULL
+
+    def _forces(self, tangent: bool, c_f: float, c_m: float):
+        ctx, s = self.ctx, self.system
         pq, pf = self._pq, self._pf
         if tangent:
             self._status = int(ctx.lib.anc_tangent_factor(ctx.S, pq, pf, float(c_f), float(c_m)))
@@ -115,6 +143,8 @@ class NativeEngine(SerialEngine):
             data = c_f * s.force_and_tangent_data(self._q)[1]
             if c_m != 0.0:
                 data += c_m * s.M_data
+            if self._damp is not None:  # Rayleigh only here (sparse Kelvin–Voigt runs in the Python engine)
+                data += c_f * self._damp[1] * damping.of(s).C_data
             self._lu = s.pattern.factor(data)
             return
         raise self.ctx.singular_error()
@@ -158,7 +188,7 @@ class NativeEngine(SerialEngine):
                     full: bool, save_every: int, outputs: list[int], refresh: str,
                     record: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None],
                     progress: Callable[[float], None], log_reductions: Callable[[int, float], None],
-                    chunked: bool) -> dict:
+                    chunked: bool, dissipated: Callable[[np.ndarray], None] | None = None) -> dict:
         """The shared generalized-α loop (runtime/solvers/dynamic.py) in C, from (q, v) at rest
         forces: the consistent acceleration, the steps, and the records, which come back through
         ``record(t, outputs, T, U, V)`` in chunks (a chunk of ``chunk_steps`` steps per C call,
@@ -181,6 +211,7 @@ class NativeEngine(SerialEngine):
         a, fq, qk, fk = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
         rec = {k: np.zeros(rec_cap) for k in ("t", "T", "U", "V")}
         rec_o = np.zeros((rec_cap, max(n_out, 1)))
+        rec_Wd = np.zeros(rec_cap)  # the dissipated energy per record (a damped system)
         keep = []
 
         def P(x, ctype="double"):
@@ -201,6 +232,8 @@ class NativeEngine(SerialEngine):
         D.n_out, D.out_idx = n_out, P(out_idx, "int64_t")
         D.rec_cap, D.n_rec = rec_cap, 0
         D.rec_t, D.rec_o, D.rec_T, D.rec_U, D.rec_V = P(rec["t"]), P(rec_o), P(rec["T"]), P(rec["U"]), P(rec["V"])
+        if ctx.S.damped:
+            D.vk, D.rec_Wd, D.e_diss = P(np.zeros(n)), P(rec_Wd), 0.0
         ctx.S.fact_valid = 0
 
         def harvest() -> None:
@@ -208,6 +241,8 @@ class NativeEngine(SerialEngine):
             if k:
                 record(rec["t"][:k].copy(), rec_o[:k, :n_out].copy(), rec["T"][:k].copy(), rec["U"][:k].copy(),
                        rec["V"][:k].copy())
+                if dissipated is not None and ctx.S.damped:
+                    dissipated(rec_Wd[:k].copy())
                 D.n_rec = 0
 
         out = {"a": a}

@@ -72,6 +72,66 @@ static void gather_block(const anc_set *s, int k0, int k1, int tid, int block, c
     }
 }
 
+/* Physical damping of elements k0 … k1 − 1 (processing order) of set s, whose coordinates qe and reference
+ * rows e0p, parp are gathered: their velocities from S->vel, the Kelvin–Voigt kernel (if the set has one) and
+ * the Rayleigh blocks Cr_e. fe += D_e; with Kw (the block's element matrices), also
+ * Kw += ∂D/∂q + S->cv ∂D/∂v (∂D/∂v = the Kelvin–Voigt one + Cr_e). Returns Σ_e v_eᵀ D_e (the dissipated power). */
+static double damping_block(anc_sys *S, const anc_set *s, int k0, int k1, int tid, const double *qe,
+                            const double *e0p, const double *parp, double *fe, double *Kw)
+{
+    const int nd = s->ndof, nd2 = nd * nd, nb = k1 - k0, B = S->block;
+    double *restrict ve = s->ve + (long)tid * B * nd, *restrict De = s->De + (long)tid * B * nd;
+    const int32_t *order = s->order;
+    const double *alp = s->alpha ? s->alpha + (long)k0 * s->nterms : NULL;
+    for (int b = 0; b < nb; ++b) {
+        const long e = order ? order[k0 + b] : k0 + b;
+        const int32_t *restrict dof = s->dof + e * nd;
+        for (int i = 0; i < nd; ++i) ve[(long)b * nd + i] = S->vel[dof[i]];
+    }
+    if (order && s->alpha) {  /* a permuted block: its rows of α */
+        double *ab = s->alphab + (long)tid * B * s->nterms;
+        for (int b = 0; b < nb; ++b)
+            memcpy(ab + (long)b * s->nterms, s->alpha + (long)order[k0 + b] * s->nterms, sizeof(double) * (size_t)s->nterms);
+        alp = ab;
+    }
+    if (s->damping) {
+        if (Kw) {
+            double *Dq = s->Dqe + (long)tid * B * nd2, *Dv = s->Dve + (long)tid * B * nd2;
+            ((anc_damp_jac_fn)s->damping_jac)(nb, qe, ve, e0p, parp, alp, De, Dq, Dv);
+            const double cv = S->cv;
+            for (long k = 0; k < (long)nb * nd2; ++k) Kw[k] += Dq[k] + cv * Dv[k];
+        } else {
+            ((anc_damp_fn)s->damping)(nb, qe, ve, e0p, parp, alp, De, s->Pe + (long)tid * B);
+        }
+    } else {
+        memset(De, 0, sizeof(double) * (size_t)nb * (size_t)nd);
+    }
+    if (s->Cr) {
+        for (int b = 0; b < nb; ++b) {
+            const long e = order ? order[k0 + b] : k0 + b;
+            const double *restrict C = s->Cr + e * nd2, *restrict vb = ve + (long)b * nd;
+            double *restrict db = De + (long)b * nd;
+            for (int i = 0; i < nd; ++i) {
+                double acc = 0.0;
+                for (int j = 0; j < nd; ++j) acc += C[(long)i * nd + j] * vb[j];
+                db[i] += acc;
+            }
+            if (Kw) {
+                double *restrict Kb = Kw + (long)b * nd2;
+                for (int k = 0; k < nd2; ++k) Kb[k] += S->cv * C[k];
+            }
+        }
+    }
+    double P = 0.0;
+    for (long k = 0; k < (long)nb * nd; ++k) {
+        fe[k] += De[k];
+        P += ve[k] * De[k];
+    }
+    return P;
+}
+
+static int set_damped(const anc_sys *S, const anc_set *s) { return S->vel && (s->damping || s->Cr); }
+
 /* Elements k0 … k1 − 1 of set s: f += their forces; returns their strain energy if U ≠ 0. */
 static double force_block(anc_sys *S, const anc_set *s, int k0, int k1, int tid, const double *q, double *f, int U)
 {
@@ -80,6 +140,7 @@ static double force_block(anc_sys *S, const anc_set *s, int k0, int k1, int tid,
     gather_block(s, k0, k1, tid, S->block, q, &e0p, &parp);
     double *qe = s->qe + (long)tid * S->block * nd, *restrict fe = s->fe + (long)tid * S->block * nd;
     ((anc_force_fn)s->force)(nb, qe, e0p, parp, fe);
+    if (set_damped(S, s)) damping_block(S, s, k0, k1, tid, qe, e0p, parp, fe, NULL);
     for (int b = 0; b < nb; ++b) {
         const long e = s->order ? s->order[k0 + b] : k0 + b;
         const int32_t *restrict dof = s->dof + e * nd;
@@ -108,6 +169,7 @@ static void jac_block(anc_sys *S, const anc_set *s, int k0, int k1, const double
     double *qe = s->qe + (long)tid * S->block * nd, *fe = s->fe + (long)tid * S->block * nd;
     double *Kw = s->Ke + (long)tid * S->block * nd2;
     ((anc_jac_fn)s->jacobian)(nb, qe, e0p, parp, fe, Kw);
+    if (set_damped(S, s)) damping_block(S, s, k0, k1, tid, qe, e0p, parp, fe, Kw);
     const double *restrict Ke = Kw;
     const int32_t *order = s->order;
     for (int b = 0; b < nb; ++b) {
@@ -201,4 +263,26 @@ int anc_eval_tangent(anc_sys *S, const double *q, double *f, double cK, double c
     for (int si = 0; si < S->nsets; ++si) set_pass(S, &S->sets[si], 1, q, f, cK, 0);
     S->fact_valid = 0;
     return 0;
+}
+
+/* Σ vᵀ D(q, v) over the damped sets (serially): the power the physical damping dissipates. */
+double anc_damping_power(anc_sys *S, const double *q, const double *v)
+{
+    const double *saved = S->vel;
+    S->vel = v;
+    double P = 0.0;
+    for (int si = 0; si < S->nsets; ++si) {
+        const anc_set *s = &S->sets[si];
+        if (!set_damped(S, s)) continue;
+        for (int k0 = 0; k0 < s->nel; k0 += S->block) {
+            const int k1 = imin(s->nel, k0 + S->block), nd = s->ndof;
+            double *e0p, *parp;
+            gather_block(s, k0, k1, 0, S->block, q, &e0p, &parp);
+            double *fe = s->fe;
+            memset(fe, 0, sizeof(double) * (size_t)(k1 - k0) * (size_t)nd);
+            P += damping_block(S, s, k0, k1, 0, s->qe, e0p, parp, fe, NULL);
+        }
+    }
+    S->vel = saved;
+    return P;
 }

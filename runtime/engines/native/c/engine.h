@@ -94,6 +94,14 @@ typedef struct {
     int ncol;
     const int32_t *cstart;
     double *Wblk;         /* (nel / block + 1) work: block energies of a coloured pass */
+    /* physical damping (runtime/system/damping.py; context.py: _damping), all 0 / NULL: not damped */
+    uintptr_t damping, damping_jac;  /* Kelvin–Voigt kernel addresses (0: the set has no material damping) */
+    int nterms;
+    const double *alpha;  /* (nel, nterms) α per element and energy term */
+    const double *Cr;     /* (nel, ndof, ndof) Rayleigh α_M M_e + β_K K_e(q0), or NULL */
+    double *ve, *De, *Pe; /* (block, ndof), (block, ndof), (block) work: velocities, damping force, Ψ */
+    double *Dqe, *Dve;    /* (block, ndof, ndof) work: ∂D/∂q, ∂D/∂v of a block */
+    double *alphab;       /* (block, nterms) work: rows of α of a permuted block */
 } anc_set;
 
 typedef struct {
@@ -152,6 +160,11 @@ typedef struct {
     int64_t size;         /* entries of ab before its dummy slot */
     const int32_t *colptr, *rowind;  /* (nf + 1), (size) */
     uintptr_t sp_ctx, sp_factor, sp_solve;
+    /* physical damping: with vel (n velocities) set, the force passes add D(q, vel) to f and the tangent
+     * passes add cK (∂D/∂q + cv ∂D/∂v) to the matrix (cv = γ/(βh) in a time step); NULL: no damping */
+    const double *vel;
+    double cv;
+    int damped;           /* the system has damping (context.py); the time loop then sets vel */
 } anc_sys;
 
 typedef struct {
@@ -177,6 +190,11 @@ typedef struct {
     double *rec_t, *rec_o, *rec_T, *rec_U, *rec_V;
     /* on failure: the step that failed */
     double fail_t, fail_h;
+    /* physical damping (S->damped): v_k of the iteration (n), the dissipated energy ∫ vᵀD dt so far,
+     * the power vᵀD at the last accepted state, and its record per saved state */
+    double *vk;
+    double e_diss, p_diss;
+    double *rec_Wd;
 } anc_dyn;
 
 int anc_eval_force(anc_sys *S, const double *q, double *f, double *U);
@@ -191,6 +209,7 @@ int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rto
                       int *n_iter, double theta);
 int anc_dyn_init(anc_sys *S, anc_dyn *D, int record);
 int anc_dyn_run(anc_sys *S, anc_dyn *D);
+double anc_damping_power(anc_sys *S, const double *q, const double *v);
 int anc_colour(const int32_t *dof, int nel, int ndof, int n, int32_t *order, int32_t *cstart);
 int anc_max_threads(void);
 /* END CDEF */
@@ -203,6 +222,10 @@ typedef int (*anc_sp_solve_fn)(void *, double *);
 typedef void (*anc_force_fn)(int, const double *, const double *, const double *, double *);
 typedef void (*anc_jac_fn)(int, const double *, const double *, const double *, double *, double *);
 typedef void (*anc_energy_fn)(int, const double *, const double *, const double *, double *);
+typedef void (*anc_damp_fn)(int, const double *, const double *, const double *, const double *, const double *,
+                            double *, double *);
+typedef void (*anc_damp_jac_fn)(int, const double *, const double *, const double *, const double *, const double *,
+                                double *, double *, double *);
 
 static int imin(int a, int b) { return a < b ? a : b; }
 static int imax(int a, int b) { return a > b ? a : b; }

@@ -18,6 +18,7 @@ int anc_static_newton(anc_sys *S, double *q, double lam, double atol, double rto
 {
     const int nf = S->nf;
     const int32_t *restrict g = S->bandg;
+    S->vel = NULL;  /* statics: no velocities, no damping force */
     double *restrict f = S->f, *restrict rb = S->rb;
     *n_iter = 0;
     const int modified = theta > 0.0;
@@ -90,6 +91,7 @@ static void record(anc_sys *S, anc_dyn *D, double U)
     D->rec_T[k] = 0.5 * dot(nf, S->xb, S->yb);
     D->rec_U[k] = U;
     D->rec_V[k] = V;
+    if (D->rec_Wd) D->rec_Wd[k] = D->e_diss;
     D->n_rec = k + 1;
 }
 
@@ -100,7 +102,10 @@ int anc_dyn_init(anc_sys *S, anc_dyn *D, int record_now)
     const int nf = S->nf, n = S->n;
     const int32_t *restrict g = S->bandg;
     double U = 0.0;
+    S->vel = S->damped ? D->v : NULL;  /* with damping: f(q0) + D(q0, v0), and its power */
     anc_eval_force(S, D->q, D->fq, record_now ? &U : NULL);
+    D->p_diss = S->damped ? anc_damping_power(S, D->q, D->v) : 0.0;
+    S->vel = NULL;
     memcpy(S->ab, S->Mb, sizeof(double) * (S->sparse ? (size_t)S->size : (size_t)S->ldab * (size_t)nf));
     const int st = anc_factor(S);
     S->fact_valid = 0;
@@ -272,7 +277,17 @@ static void rot_apply(anc_sys *S, double *b, double sign)
  *     more than theta_rot2 (context.py: 0.1) times the plain 2nd one (both with a matrix from
  *     before the step), D->rot2 is set and the rest of the run co-rotates from the 2nd
  *     iteration on (the pendulum: ~1e-3, never set; the spinning strip: set in the first steps). */
+static int dyn_run(anc_sys *S, anc_dyn *D);
+
+/* The time loop (dyn_run below); S->vel is the loop's own while it runs. */
 int anc_dyn_run(anc_sys *S, anc_dyn *D)
+{
+    const int st = dyn_run(S, D);
+    S->vel = NULL;
+    return st;
+}
+
+static int dyn_run(anc_sys *S, anc_dyn *D)
 {
     const int nf = S->nf, n = S->n;
     const int32_t *restrict g = S->bandg;
@@ -291,6 +306,11 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
         const double ib = 1.0 / (beta * hs * hs);
         const double ca = (0.5 - beta) / beta;
         const double c_m = (1.0 - am) * ib;
+        const int damped = S->damped;
+        if (damped) {  /* v_k = v_n + h[(1 − γ) a_n + γ a_k], ∂v_k/∂q_k = γ/(βh) */
+            S->vel = D->vk;
+            S->cv = gamma / (beta * hs);
+        }
         memcpy(qk, q, sizeof(double) * (size_t)n);
         /* fixed within the step: a_k = (q_k − pc) / (β h²) − ca · a_n, pc = q_n + h v_n; the inertia
          * operand xb = (1 − α_m) a_k + α_m a_n = (1 − α_m)(q_k − pc) / (β h²) + ac; rc = α_f f_n − F */
@@ -313,10 +333,13 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
             else need_K = refresh || it >= D->k_refresh;
             double *fk = D->fk;
             int st_fact = ANC_OK;
+            if (damped)
+                for (int i = 0; i < n; ++i)
+                    D->vk[i] = v[i] + hs * ((1.0 - gamma) * a[i] + gamma * ((qk[i] - q[i] - hs * v[i]) * ib - ca * a[i]));
             if (need_K) {
                 st_fact = anc_tangent_factor(S, qk, fk, 1.0 - af, c_m);
-            } else if (it == 1) {
-                fk = D->fq;  /* the predictor is q_n: f(q_k) = f(q_n), already known */
+            } else if (it == 1 && !damped) {
+                fk = D->fq;  /* the predictor is q_n: f(q_k) = f(q_n), already known (damped: v_k ≠ v_n) */
             } else {
                 anc_eval_force(S, qk, fk, NULL);
             }
@@ -391,7 +414,14 @@ int anc_dyn_run(anc_sys *S, anc_dyn *D)
         if (D->hh < D->h) D->hh = D->h < 2 * D->hh ? D->h : 2 * D->hh;
         const int rec = (D->step_no % D->save_every == 0) || D->t >= t_stop;
         double U = 0.0;
+        if (damped) {  /* f_n + D(q_n, v_n) for the next step, and ∫ vᵀD dt by the trapezoidal rule */
+            S->vel = v;
+            const double p1 = anc_damping_power(S, q, v);
+            D->e_diss += 0.5 * hs * (D->p_diss + p1);
+            D->p_diss = p1;
+        }
         anc_eval_force(S, q, D->fq, rec ? &U : NULL);
+        if (damped) S->vel = D->vk;
         if (rec) record(S, D, U);
     }
     return ANC_OK;
