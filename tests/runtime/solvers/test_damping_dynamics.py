@@ -184,3 +184,16 @@ def test_petsc_engine_refuses_damping():
     m.add_rayleigh_damping(0.1, 0.0)
     with pytest.raises(SettingsError, match="no damping"):
         integrate(m.build(), 0.01, 1e-3, engine="petsc")
+
+
+def test_kelvin_voigt_cable_matches_exudyn_ancfcable2d_with_damping():
+    """Exudyn's ANCFCable2D with axialDamping and bendingDamping (the same strains, points and scheme:
+    benchmarks/compare_exudyn_damping.py) against planar_beam_gi with α = coefficient / stiffness."""
+    pytest.importorskip("exudyn")
+    import os
+    import sys
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "..", "benchmarks"))
+    import compare_exudyn_damping as cmp
+    exu, anc = cmp.exudyn_side(4, 0.3, 1e-3, 0.9), cmp.ancfgen_side(4, 0.3, 1e-3, 0.9)
+    assert math.hypot(exu["x"][-1] - anc["x"][-1], exu["y"][-1] - anc["y"][-1]) < 1e-9
+    assert anc["energy_change"] == pytest.approx(exu["energy_change"], rel=1e-8)
