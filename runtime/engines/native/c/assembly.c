@@ -140,7 +140,10 @@ static double force_block(anc_sys *S, const anc_set *s, int k0, int k1, int tid,
     gather_block(s, k0, k1, tid, S->block, q, &e0p, &parp);
     double *qe = s->qe + (long)tid * S->block * nd, *restrict fe = s->fe + (long)tid * S->block * nd;
     ((anc_force_fn)s->force)(nb, qe, e0p, parp, fe);
-    if (set_damped(S, s)) damping_block(S, s, k0, k1, tid, qe, e0p, parp, fe, NULL);
+    if (set_damped(S, s)) {
+        const double P = damping_block(S, s, k0, k1, tid, qe, e0p, parp, fe, NULL);
+        if (S->want_power) S->power += P;  /* serial passes only (the time loop checks) */
+    }
     for (int b = 0; b < nb; ++b) {
         const long e = s->order ? s->order[k0 + b] : k0 + b;
         const int32_t *restrict dof = s->dof + e * nd;

@@ -165,6 +165,8 @@ typedef struct {
     const double *vel;
     double cv;
     int damped;           /* the system has damping (context.py); the time loop then sets vel */
+    int want_power;       /* a serial force pass also sums vᵀD into power (the time loop, after a step) */
+    double power;
 } anc_sys;
 
 typedef struct {

@@ -414,14 +414,20 @@ static int dyn_run(anc_sys *S, anc_dyn *D)
         if (D->hh < D->h) D->hh = D->h < 2 * D->hh ? D->h : 2 * D->hh;
         const int rec = (D->step_no % D->save_every == 0) || D->t >= t_stop;
         double U = 0.0;
-        if (damped) {  /* f_n + D(q_n, v_n) for the next step, and ∫ vᵀD dt by the trapezoidal rule */
-            S->vel = v;
-            const double p1 = anc_damping_power(S, q, v);
+        /* f_n + D(q_n, v_n) for the next step, and with damping ∫ vᵀD dt by the trapezoidal rule: vᵀD summed
+         * by the same pass when it is serial (band storage, or one thread), else by a pass of its own */
+        const int fold = damped && (!S->sparse || S->nthr == 1);
+        if (damped) S->vel = v;
+        S->want_power = fold;
+        S->power = 0.0;
+        anc_eval_force(S, q, D->fq, rec ? &U : NULL);
+        S->want_power = 0;
+        if (damped) {
+            const double p1 = fold ? S->power : anc_damping_power(S, q, v);
             D->e_diss += 0.5 * hs * (D->p_diss + p1);
             D->p_diss = p1;
+            S->vel = D->vk;
         }
-        anc_eval_force(S, q, D->fq, rec ? &U : NULL);
-        if (damped) S->vel = D->vk;
         if (rec) record(S, D, U);
     }
     return ANC_OK;
