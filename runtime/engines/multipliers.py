@@ -37,6 +37,10 @@ from .saddle import NativeSaddle
 log = logging.getLogger("ancfgen")
 
 
+NO_DAMPING = ("physical damping (material or Rayleigh) is not supported with rigid bodies, joints or loads in time "
+              "yet; remove it, or use the numerical damping of rho_inf < 1")
+
+
 class MultiplierEngine(SerialEngine):
     """The Python engine's variant for systems with multipliers (``PythonEngine.make`` picks it)."""
 
@@ -135,8 +139,7 @@ class MultiplierEngine(SerialEngine):
 
     def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0, v=None, c_v: float = 0.0):
         if v is not None:  # physical damping (runtime/system/damping.py: SystemDamping) is not in this engine yet
-            raise SettingsError("physical damping (material or Rayleigh) is not supported with rigid bodies, joints "
-                                "or loads in time yet; remove it, or use the numerical damping of rho_inf < 1")
+            raise SettingsError(NO_DAMPING)
         s, mb = self.system, self.mb
         q = self.full(x)
         lam = x[self.nx:]
@@ -196,7 +199,9 @@ class MultiplierEngine(SerialEngine):
         assembly exists and no torque acts (their tangent is not symmetric; the Python path has it)."""
         return frozenset({"dynamic"}) if self._native is not None and not self.mb.has_torques else frozenset()
 
-    def run_dynamic(self, q, v, **kw) -> dict:
+    def run_dynamic(self, q, v, dissipated=None, **kw) -> dict:
+        if dissipated is not None:  # the solver asks for the dissipated energy: the model has physical damping
+            raise SettingsError(NO_DAMPING)
         from .saddle import run_dynamic
         return run_dynamic(self, q, v, **kw)
 

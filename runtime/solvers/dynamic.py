@@ -80,7 +80,8 @@ def integrate(system, t_end: float, h: float, *, rho_inf: float = 0.9, scheme: s
     loads = DeadLoads.of(system, outputs)  # their potential is recorded through extra outputs
     run = _Run(system, t_end, h, params, newton == "full", Tolerances(atol, rtol, max_iter),
                min_step, outputs + loads.extra, save_every)
-    needs = {"dynamic"} | ({f"refresh:{refresh}"} if refresh else set()) | ({"damping"} if damping.of(system) else set())
+    needs = ({"dynamic"} | ({f"refresh:{refresh}"} if refresh else set())
+             | ({"damping"} if damping.of(system) else set()))  # physical damping: runtime/system/damping.py
     with select(system, engine, needs).lease() as eng:
         fast = "dynamic" in eng.fast_paths and eng.use_fast_paths
         if refresh is None:  # 'corotated' exists in the native engine's C loop only
@@ -241,7 +242,8 @@ class _Run:
                               atol=self.tol.atol, rtol=self.tol.rtol, max_iter=self.tol.max_iter, full=self.full,
                               save_every=self.save_every, outputs=self.outputs, refresh=refresh,
                               record=self.rec.add, progress=self.bar.update, log_reductions=reductions,
-                              chunked=chunked, dissipated=self.dissipated.extend)
+                              chunked=chunked,
+                              **({"dissipated": self.dissipated.extend} if self.damping is not None else {}))
         a = out["a"]
         status = out.get("status")
         if "multibody" in out:  # an engine with multipliers: its reactions, coordinates, power and violation
