@@ -8,6 +8,7 @@ from the user's f(t) in ``set_time``, once per time step, never from C.
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -37,13 +38,16 @@ class _Kind:
                         rows.append(i * k.n_w + j * m + c)
                         cols.append(system.slot_of[(node, vec, c)])
                         vals.append(coef)
-        self.C = sps.csr_matrix((vals, (rows, cols)), shape=(self.n * k.n_w, system.n))
-        # the chain rule as index arrays, made once: Φ_q entries J[inst, e, j]·c over C's entries
-        # (row inst·n_w + j, column, c), and H_q entries H[inst, j, l]·c_j·c_l over entry pairs of
-        # one instance
-        Cc = self.C.tocoo()
-        self.c_inst, self.c_j, self.c_col, self.c_val = Cc.row // k.n_w, Cc.row % k.n_w, Cc.col, Cc.data
-        self.c_row = Cc.row
+        # C's entries sorted by (row, column), duplicates summed (a scipy matrix costs ~0.3 ms to make
+        # per kind, a third of a small model's build): the chain rule as index arrays, made once: Φ_q
+        # entries J[inst, e, j]·c over C's entries (row inst·n_w + j, column, c), and H_q entries
+        # H[inst, j, l]·c_j·c_l over entry pairs of one instance
+        key = np.asarray(rows, np.int64) * system.n + np.asarray(cols, np.int64)
+        uniq, inv = np.unique(key, return_inverse=True)
+        self.c_row, self.c_col = uniq // system.n, uniq % system.n
+        self.c_val = np.bincount(inv.ravel(), np.asarray(vals, float), minlength=uniq.size)
+        self.c_inst, self.c_j = self.c_row // k.n_w, self.c_row % k.n_w
+        self._shape = (self.n * k.n_w, system.n)
         ne = k.n_eq
         self.g_rows = (first_eq + self.c_inst[:, None] * ne + np.arange(ne)[None, :]).ravel()
         self.g_cols = np.repeat(self.c_col, ne)
@@ -64,19 +68,30 @@ class _Kind:
         self.driven = [(i, inst) for i, inst in enumerate(instances) if inst.drive is not None]
         self.drive_cols = [k.params.index(p) for p in k.drive]
         self.par_p, self.par_m = self.par.copy(), self.par.copy()  # the driven ones at t ± δ (set_time_pm)
+        self._cols = list(zip(self.drive_cols, k.drive))
         self.first = first_eq
         self.n_eq = self.n * k.n_eq
 
     def set_time(self, t: float, par: np.ndarray | None = None) -> None:
         """The driven parameters at t, into ``par`` (default: the parameters the kernels use)."""
         par = self.par if par is None else par
+        cols = self._cols
         for i, inst in self.driven:
             v = inst.drive(t)
-            for col, p in zip(self.drive_cols, self.k.drive):
+            for col, p in cols:
                 x = float(v[p])
                 if not math.isfinite(x):
                     raise ModelError(f"{inst.name}: the driver gave {p} = {x} at t = {t}")
                 par[i, col] = x
+
+    @functools.cached_property
+    def C(self) -> sps.csr_matrix:
+        """The marker matrix (w = C q + w0), for the Python paths that need it as a matrix."""
+        return sps.csr_matrix((self.c_val, (self.c_row, self.c_col)), shape=self._shape)
+
+    def Cv(self, v: np.ndarray) -> np.ndarray:
+        """C v per instance (n, n_w): the markers' rates."""
+        return np.bincount(self.c_row, self.c_val * v[self.c_col], minlength=self.w0.size).reshape(self.w0.shape)
 
     def w(self, q: np.ndarray) -> np.ndarray:
         # C q as one bincount over C's entries (a sparse product costs ~10× more at these sizes)
@@ -100,6 +115,7 @@ class Multibody:
             self.kinds.append(kd)
             n_eq += kd.n_eq
         self.n_eq = n_eq
+        self._driven = [kd for kd in self.kinds if kd.driven]  # the kinds whose parameters move with t
         self.labels = [f"{inst.name}: {eq}" for kd in self.kinds for inst in kd.instances for eq in kd.k.equations]
         self.bodies = list(model.rigid_bodies)
         self.loads = list(model.time_loads)
@@ -145,15 +161,14 @@ class Multibody:
     def set_time(self, t: float) -> None:
         """Evaluate the drivers at t (once per step)."""
         self.t = float(t)
-        for kd in self.kinds:
+        for kd in self._driven:
             kd.set_time(self.t)
 
     def set_time_pm(self, dt: float) -> None:
         """The driven parameters at t ± dt into each driven kind's ``par_p`` / ``par_m`` (for Φ_t in C)."""
-        for kd in self.kinds:
-            if kd.driven:
-                kd.set_time(self.t + dt, kd.par_p)
-                kd.set_time(self.t - dt, kd.par_m)
+        for kd in self._driven:
+            kd.set_time(self.t + dt, kd.par_p)
+            kd.set_time(self.t - dt, kd.par_m)
 
     def _amplitude(self, ld, t: float | None) -> float:
         t = self.t if t is None else t
@@ -187,6 +202,25 @@ class Multibody:
             idx = self.body_coordinates(body)
             tau_s = sum(tau[j] * q[idx[1 + j]] for j in range(3)) if self.m == 3 and body_fixed else tau
             yield self.load_factor * self._amplitude(ld, t), idx, tau_s, tau, body_fixed
+
+    def torque_table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per torque: the body's coordinates (1 + m, m), τ (3: planar τ_z first) and whether it is
+        body-fixed, for the C loop (its amplitudes from ``torque_amplitudes``)."""
+        rows = [(self.body_coordinates(ld.torque[0]), np.resize(np.asarray(ld.torque[1], float).ravel(), 3)
+                 if self.m == 3 else np.array([float(np.ravel(ld.torque[1])[0]), 0.0, 0.0]), bool(ld.torque[2]))
+                for ld in self.loads if ld.torque is not None]
+        if not rows:
+            return np.zeros((0, 1 + self.m, self.m), np.int64), np.zeros((0, 3)), np.zeros(0, np.int32)
+        return (np.array([r[0] for r in rows], np.int64), np.array([r[1] for r in rows]),
+                np.array([r[2] for r in rows], np.int32))
+
+    def torque_amplitudes(self, out: np.ndarray) -> None:
+        """λ a(t) of each torque at the current time, into ``out`` (the order of ``torque_table``)."""
+        k = 0
+        for ld in self.loads:
+            if ld.torque is not None:
+                out[k] = self.load_factor * self._amplitude(ld, None)
+                k += 1
 
     def torque_forces(self, q: np.ndarray, t: float | None = None) -> np.ndarray:
         """The generalised forces of the torques, Q_{e_i} = ½ λ a(t) τ × e_i (λ the static load factor, 1
@@ -301,7 +335,7 @@ class Multibody:
             for s in (-1, 1):
                 kd.set_time(t + s * dt)
                 _, J = kd.k.jacobian(kd.w(q), kd.par)
-                vals.append(np.einsum("nij,nj->ni", J, (kd.C @ v).reshape(kd.n, kd.k.n_w)).ravel())
+                vals.append(np.einsum("nij,nj->ni", J, kd.Cv(v)).ravel())
             kd.set_time(self.t)
             out[kd.first:kd.first + kd.n_eq] = (vals[1] - vals[0]) / (2 * dt)
         return out
@@ -312,7 +346,7 @@ class Multibody:
         for kd in self.kinds:
             if kd.k.linear:
                 continue
-            w, cv = kd.w(q), (kd.C @ v).reshape(kd.n, kd.k.n_w)
+            w, cv = kd.w(q), kd.Cv(v)
             for e in range(kd.k.n_eq):
                 lam = np.zeros((kd.n, kd.k.n_eq))
                 lam[:, e] = 1.0
