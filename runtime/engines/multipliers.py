@@ -30,11 +30,15 @@ import math
 import numpy as np
 import scipy.sparse as sps
 
-from ..errors import SingularModelError
+from ..errors import SettingsError, SingularModelError
 from .base import NonFiniteMatrix, SerialEngine
 from .saddle import NativeSaddle
 
 log = logging.getLogger("ancfgen")
+
+
+NO_DAMPING = ("physical damping (material or Rayleigh) is not supported with rigid bodies, joints or loads in time "
+              "yet; remove it, or use the numerical damping of rho_inf < 1")
 
 
 class MultiplierEngine(SerialEngine):
@@ -134,7 +138,9 @@ class MultiplierEngine(SerialEngine):
             self._q_last = q
         return out
 
-    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0):
+    def forces(self, x, tangent: bool, c_f: float = 1.0, c_m: float = 0.0, v=None, c_v: float = 0.0):
+        if v is not None:  # physical damping (runtime/system/damping.py: SystemDamping) is not in this engine yet
+            raise SettingsError(NO_DAMPING)
         s, mb = self.system, self.mb
         q = self.full(x)
         lam = x[self.nx:]
@@ -194,7 +200,9 @@ class MultiplierEngine(SerialEngine):
         assembly exists."""
         return frozenset({"dynamic"}) if self._native is not None and self._native.fast_ok() else frozenset()
 
-    def run_dynamic(self, q, v, **kw) -> dict:
+    def run_dynamic(self, q, v, dissipated=None, **kw) -> dict:
+        if dissipated is not None:  # the solver asks for the dissipated energy: the model has physical damping
+            raise SettingsError(NO_DAMPING)
         from .saddle import run_dynamic
         return run_dynamic(self, q, v, **kw)
 
