@@ -196,13 +196,16 @@ def test_elements_md_beam_energy_claim():
 
 
 def test_api_reference_builds_without_warnings(tmp_path):
-    """The README's pdoc command (also a step of .ci/run) documents every runtime and generator
-    module and prints no warning."""
+    """The README's pdoc command documents every runtime and generator module and prints no
+    warning. CI builds the API reference only here (.ci/run runs the suite, no pdoc step of its own)."""
     pytest.importorskip("pdoc")
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     cmd = re.search(r"`(python -m pdoc [^`]+)`", readme).group(1)
     modules = cmd.split(" -m pdoc ")[1].split(" -o ")[0]
-    assert f"-m pdoc {modules}" in (ROOT / ".ci" / "run").read_text(encoding="utf-8")  # CI builds the same pages
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    # CI builds these pages through this test, once: it runs the suite and no pdoc of its own
+    assert "python -m pytest tests -n auto" in ci and "-m pdoc" not in ci
+    assert modules == "ancfgen.runtime ancfgen.generator '!ancfgen.runtime._namespace'", modules
     argv = [sys.executable, "-W", "error"] + shlex.split(cmd)[1:]
     r = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -223,3 +226,4 @@ def test_the_slurm_script_parses():
     first_cmd = next(i for i, ln in enumerate(lines) if ln.strip() and not ln.startswith("#"))
     assert all(i < first_cmd for i, ln in enumerate(lines) if ln.startswith("#SBATCH"))
     assert sum(ln.startswith("#SBATCH") for ln in lines) >= 4 and "srun" in lines[-1]
+
