@@ -101,6 +101,25 @@ def _element_job(name: str, generate: bool, check: bool, seed: int) -> list[Row]
     return rows
 
 
+def _job_estimate(fn, args: tuple) -> float:
+    """The CPU seconds a job is expected to take (ESTIMATE_S, EXAMPLE_ESTIMATE_S); an element that is
+    only built (not generated or checked) costs a fifth of its full job."""
+    if fn is _example_job:
+        return float(EXAMPLE_ESTIMATE_S.get(args[0], 5))
+    return float(ESTIMATE_S.get(args[0], 10)) * (1.0 if args[1] or args[2] else 0.2)
+
+
+def estimate_s(quick: bool, workers: int = 2, generate: bool = True) -> float:
+    """The header's time estimate of ``ancfgen demo`` [--quick] on ``workers`` quiet cores with a warm
+    kernel cache: the jobs' CPU estimates over the workers (the README quotes it for 2)."""
+    from ancfgen.runtime.element import available
+    names = [d.name for d in available()]
+    est = [_job_estimate(_element_job, (n, generate and (not quick or n in QUICK_CHECKS),
+                                        not quick or n in QUICK_CHECKS, 1)) for n in names]
+    est += [_job_estimate(_example_job, (n, None, quick)) for n in EXAMPLES]
+    return sum(est) / min(len(est), max(1, workers))
+
+
 def _example_job(name: str, out: str | None, quick: bool) -> list[Row]:
     mod = importlib.import_module(f"ancfgen.examples.{name}")
     return mod.run(Path(out) if out else None, quick=quick)
@@ -167,8 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     # --quick re-derives only what it checks (one element of each kind); every element is still built
     jobs = [(_element_job, (n, not args.no_generate and n in checked, n in checked, 1), f"element {n}") for n in names]
     jobs += [(_example_job, (n, str(out) if plots else None, args.quick), f"example {n}") for n in EXAMPLES]
-    est = [float(EXAMPLE_ESTIMATE_S.get(a[0], 5)) if fn is _example_job else
-           float(ESTIMATE_S.get(a[0], 10)) * (1.0 if a[1] or a[2] else 0.2) for fn, a, _ in jobs]
+    est = [_job_estimate(fn, a) for fn, a, _ in jobs]
     workers = min(len(jobs), args.jobs or _cpu_count())
     # The two shortest jobs first (a first result within seconds), then the longest first, so the
     # last job to finish is a short one.
@@ -178,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     _say(f"ancfgen demo: {len(names)} elements (generate {n_gen}, build {len(names)}, "
          f"check {len(checked)}) and {len(EXAMPLES)} examples in {workers} worker process(es); about "
          f"{sum(est) / workers:.0f} s on a quiet machine with a warm kernel cache (first run: +1–3 s per element "
-         "to compile)")
+         "to compile)")  # the README quotes this estimate for 2 workers (tests/docs/test_docs.py)
     _say(f"shipped kernels in generated/ were made with sympy {shipped_sympy()}; this is sympy {sympy.__version__}")
     width = 84
     print_table([], width=width)

@@ -227,3 +227,13 @@ def test_the_slurm_script_parses():
     assert all(i < first_cmd for i, ln in enumerate(lines) if ln.startswith("#SBATCH"))
     assert sum(ln.startswith("#SBATCH") for ln in lines) >= 4 and "srun" in lines[-1]
 
+
+def test_the_readme_quotes_the_demos_own_time_estimate():
+    """The README's demo timings are what `ancfgen demo` itself estimates in its header on 2 cores
+    (examples/demo.py's per-job CPU table over the workers): one source, so that they cannot drift
+    apart again (issue 26: the header said 95 s and 29 s, the README 75 s and 17 s)."""
+    from ancfgen.examples.demo import estimate_s
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    m = re.search(r"`ancfgen demo` about (\d+) s with a warm kernel cache.*?`--quick` about (\d+) s", readme)
+    assert m, "the README's demo timings sentence changed: keep it quoting the demo's estimate"
+    assert (int(m.group(1)), int(m.group(2))) == (round(estimate_s(False)), round(estimate_s(True)))
