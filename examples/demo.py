@@ -11,12 +11,14 @@ For each built-in element, in one worker process per core:
 and 4. simulate: run the examples, writing the plots into the output folder.
 
 Rows are printed as their job finishes, with an estimate of the time left (stderr); the full
-table, grouped by step, is written to ``results.txt``.
+table, grouped by step, is written to ``results.txt``, and the rows by job to ``results.json``.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib
+import json
 import sys
 import time
 from pathlib import Path
@@ -210,12 +212,16 @@ def main(argv: list[str] | None = None) -> int:
     rows += [r for k in range(len(names), len(jobs)) for r in results[k]]
     with open(out / "results.txt", "w", encoding="utf-8") as fh:
         print_table(rows, fh)
+    # The same rows by job, for scripts (the tests read each example's rows from it instead of
+    # running the examples a second time).
+    by_job = {lab: [dataclasses.asdict(r) for r in results[k]] for k, (_, _, lab) in enumerate(jobs)}
+    (out / "results.json").write_text(json.dumps(by_job, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
     failed = [r for r in rows if not r.ok]
     if failed:
         print("\nrows outside their tolerance:")
         print_table(failed, width=width)
     print(f"\n{len(rows) - len(failed)} of {len(rows)} rows within tolerance; total {time.perf_counter() - t_all:.1f} s")
-    print(f"plots and results.txt written to {out}" if plots else f"results.txt written to {out}")
+    print(f"plots, results.txt and results.json written to {out}" if plots else f"results.txt and results.json written to {out}")
     return 1 if failed else 0
 
 
