@@ -37,9 +37,12 @@ _NAMES = {
     "clamp_edge": "ancfgen.runtime.meshes.plates:clamp_edge",
     "support_edge": "ancfgen.runtime.meshes.plates:support_edge",
     "add_body_plate_grid": "ancfgen.runtime.meshes.body_plates:add_body_plate_grid",
+    "add_body_shell_cylinder": "ancfgen.runtime.meshes.body_plates:add_body_shell_cylinder",
     "add_triangle_mesh": "ancfgen.runtime.meshes.triangles:add_triangle_mesh",
     "structured_triangulation": "ancfgen.runtime.meshes.triangles:structured_triangulation",
     "read_mesh": "ancfgen.runtime.meshes.triangles:read_mesh",
+    "read_gmsh": "ancfgen.runtime.meshes.gmsh:read_gmsh",
+    "add_mesh": "ancfgen.runtime.meshes.gmsh:add_mesh",
     "clamp_edges": "ancfgen.runtime.meshes.triangles:clamp_edges",
     "support_edges": "ancfgen.runtime.meshes.triangles:support_edges",
     # boundary conditions and loads on any mesh (one meaning of clamp: r and every slope the boundary determines)
@@ -55,6 +58,7 @@ _NAMES = {
     "add_time_load": "ancfgen.runtime.multibody.bodies:add_time_load",
     "add_constraint": "ancfgen.runtime.multibody.bodies:add_constraint",
     "revolute": "ancfgen.runtime.multibody.joints:revolute",
+    "slide_along": "ancfgen.runtime.multibody.joints:slide_along",
     "spherical": "ancfgen.runtime.multibody.joints:spherical",
     "prismatic": "ancfgen.runtime.multibody.joints:prismatic",
     "distance": "ancfgen.runtime.multibody.joints:distance",
@@ -63,6 +67,8 @@ _NAMES = {
     "drive_position": "ancfgen.runtime.multibody.joints:drive_position",
     # solvers and their results
     "solve_static": "ancfgen.runtime.solvers.static:solve_static",
+    "solve_continuation": "ancfgen.runtime.solvers.continuation:solve_continuation",
+    "ContinuationResult": "ancfgen.runtime.solvers.continuation:ContinuationResult",
     "integrate": "ancfgen.runtime.solvers.dynamic:integrate",
     "natural_frequencies": "ancfgen.runtime.solvers.eigen:natural_frequencies",
     "StaticResult": "ancfgen.runtime.solvers.results:StaticResult",
@@ -102,7 +108,8 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.meshes.beams import add_beam_arc, add_beam_line
     from ancfgen.runtime.meshes.body_beams import (add_body_beam_arc, add_body_beam_line, add_distributed_torque,
                                                    add_tip_torque)
-    from ancfgen.runtime.meshes.body_plates import add_body_plate_grid
+    from ancfgen.runtime.meshes.body_plates import add_body_plate_grid, add_body_shell_cylinder
+    from ancfgen.runtime.meshes.gmsh import add_mesh, read_gmsh
     from ancfgen.runtime.meshes.conditions import (add_edge_load, add_line_load, add_surface_load, add_torque,
                                                    clamp, support)
     from ancfgen.runtime.meshes.plates import add_plate_rectangle, clamp_edge, support_edge
@@ -111,10 +118,11 @@ if TYPE_CHECKING:  # what _NAMES resolves to, for type checkers and IDEs; never 
     from ancfgen.runtime.model.model import Model
     from ancfgen.runtime.multibody.bodies import add_body_torque, add_constraint, add_rigid_body, add_time_load
     from ancfgen.runtime.multibody.joints import (distance, drive_angle, drive_position, prismatic, revolute,
-                                                  spherical, weld)
+                                                  slide_along, spherical, weld)
     from ancfgen.runtime.output import plot, vtk
     from ancfgen.runtime.output.fields import beam_fields, section_forces, stress_fields
     from ancfgen.runtime.output.sampling import beam_polyline, sample_positions, states
+    from ancfgen.runtime.solvers.continuation import ContinuationResult, solve_continuation
     from ancfgen.runtime.solvers.dynamic import integrate
     from ancfgen.runtime.solvers.eigen import Modes, natural_frequencies
     from ancfgen.runtime.solvers.results import DynamicResult, StaticResult

@@ -68,15 +68,17 @@ class _Kind:
         self.driven = [(i, inst) for i, inst in enumerate(instances) if inst.drive is not None]
         self.drive_cols = [k.params.index(p) for p in k.drive]
         self.par_p, self.par_m = self.par.copy(), self.par.copy()  # the driven ones at t ± δ (set_time_pm)
+        self._cols = list(zip(self.drive_cols, k.drive))
         self.first = first_eq
         self.n_eq = self.n * k.n_eq
 
     def set_time(self, t: float, par: np.ndarray | None = None) -> None:
         """The driven parameters at t, into ``par`` (default: the parameters the kernels use)."""
         par = self.par if par is None else par
+        cols = self._cols
         for i, inst in self.driven:
             v = inst.drive(t)
-            for col, p in zip(self.drive_cols, self.k.drive):
+            for col, p in cols:
                 x = float(v[p])
                 if not math.isfinite(x):
                     raise ModelError(f"{inst.name}: the driver gave {p} = {x} at t = {t}")
@@ -86,6 +88,10 @@ class _Kind:
     def C(self) -> sps.csr_matrix:
         """The marker matrix (w = C q + w0), for the Python paths that need it as a matrix."""
         return sps.csr_matrix((self.c_val, (self.c_row, self.c_col)), shape=self._shape)
+
+    def Cv(self, v: np.ndarray) -> np.ndarray:
+        """C v per instance (n, n_w): the markers' rates."""
+        return np.bincount(self.c_row, self.c_val * v[self.c_col], minlength=self.w0.size).reshape(self.w0.shape)
 
     def w(self, q: np.ndarray) -> np.ndarray:
         # C q as one bincount over C's entries (a sparse product costs ~10× more at these sizes)
@@ -109,8 +115,15 @@ class Multibody:
             self.kinds.append(kd)
             n_eq += kd.n_eq
         self.n_eq = n_eq
+        self._driven = [kd for kd in self.kinds if kd.driven]  # the kinds whose parameters move with t
         self.labels = [f"{inst.name}: {eq}" for kd in self.kinds for inst in kd.instances for eq in kd.k.equations]
         self.bodies = list(model.rigid_bodies)
+        # sliding joints: their arc coordinates and active elements (the model's Slide is not changed)
+        self.slides = [_ActiveSlide(kd, i, inst, system) for kd in self.kinds for i, inst in enumerate(kd.instances)
+                       if inst.slide is not None]
+        # a slide along several elements changes its kind's marker matrix C as s moves (the C assembly,
+        # runtime/engines/saddle.py, holds copies of C and runs no range check: systems with a slide take numpy)
+        self.switching = any(len(a.slide.elements) > 1 for a in self.slides)
         self.loads = list(model.time_loads)
         self.t = 0.0
         self.load_factor = 1.0  # a static load step's factor on the torques (the other loads are in F_ext)
@@ -146,23 +159,23 @@ class Multibody:
         return Q
 
     def used(self) -> np.ndarray:
-        """The coordinates the rigid bodies carry (with mass, so free ones need no element)."""
-        return np.concatenate([self.body_coordinates(b).ravel() for b in self.bodies]) if self.bodies else \
-            np.zeros(0, dtype=np.int64)
+        """The coordinates the rigid bodies carry (with mass, so free ones need no element) and the
+        sliding joints' arc coordinates (massless: their rows are λ·r'(s) = 0)."""
+        return np.concatenate([self.body_coordinates(b).ravel() for b in self.bodies]
+                              + [np.array([a.g for a in self.slides], dtype=np.int64)])
 
     # ------------------------------------------------------------------ time
     def set_time(self, t: float) -> None:
         """Evaluate the drivers at t (once per step)."""
         self.t = float(t)
-        for kd in self.kinds:
+        for kd in self._driven:
             kd.set_time(self.t)
 
     def set_time_pm(self, dt: float) -> None:
         """The driven parameters at t ± dt into each driven kind's ``par_p`` / ``par_m`` (for Φ_t in C)."""
-        for kd in self.kinds:
-            if kd.driven:
-                kd.set_time(self.t + dt, kd.par_p)
-                kd.set_time(self.t - dt, kd.par_m)
+        for kd in self._driven:
+            kd.set_time(self.t + dt, kd.par_p)
+            kd.set_time(self.t - dt, kd.par_m)
 
     def _amplitude(self, ld, t: float | None) -> float:
         t = self.t if t is None else t
@@ -258,7 +271,29 @@ class Multibody:
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
     # ------------------------------------------------------------------ constraints
+    def check_slides(self, q: np.ndarray) -> None:
+        """A sliding point must stay on its chain of elements: the last centreline's cubic
+        extrapolates smoothly beyond it, so a converged state there would be quietly wrong."""
+        for a in self.slides:
+            s, lo, hi = float(q[a.g]), a.slide.d[0], a.slide.d[-1] + a.slide.L[-1]
+            tol = 1e-9 * (hi - lo)
+            if not lo - tol <= s <= hi + tol:
+                raise ModelError(
+                    f"{a.inst.name}: the sliding point left its element{'s' * (len(a.slide.elements) > 1)} at "
+                    f"t = {self.t:.6g} (arc coordinate s = {s:.6g}, the elements span [{lo:.6g}, {hi:.6g}]); give "
+                    "slide_along the elements beyond (a longer chain), or stop the run before this time")
+
+    def follow_slides(self, q: np.ndarray) -> None:
+        """Make each sliding joint act on the element of its chain that holds s at q (at every
+        Newton iterate: the centreline is C¹ across a node, so Φ is too, and Newton converges
+        on the element where the state ends)."""
+        for a in self.slides:
+            a.follow(float(q[a.g]))
+
     def phi(self, q: np.ndarray) -> np.ndarray:
+        if self.slides:  # once per saved step (the violation) and at the start
+            self.follow_slides(q)
+            self.check_slides(q)
         out = np.empty(self.n_eq)
         for kd in self.kinds:
             out[kd.first:kd.first + kd.n_eq] = kd.k.phi(kd.w(q), kd.par).ravel()
@@ -266,6 +301,8 @@ class Multibody:
 
     def jacobian_triplets(self, q: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Φ(q, t) and Φ_q as (rows, cols, values) over all coordinates (duplicates add)."""
+        if self.switching:
+            self.follow_slides(q)
         phi = np.empty(self.n_eq)
         rows, cols, vals = [], [], []
         for kd in self.kinds:
@@ -285,6 +322,8 @@ class Multibody:
     def hessian_triplets(self, q: np.ndarray, lam: np.ndarray) -> tuple | None:
         """∂(Φ_qᵀλ)/∂q = Σ_kinds Cᵀ blockdiag(H_w(λ)) C as (rows, cols, values), or None if every
         kind is linear."""
+        if self.switching:
+            self.follow_slides(q)
         rows, cols, vals = [], [], []
         for kd in self.kinds:
             if kd.k.linear:
@@ -329,21 +368,60 @@ class Multibody:
             for s in (-1, 1):
                 kd.set_time(t + s * dt)
                 _, J = kd.k.jacobian(kd.w(q), kd.par)
-                vals.append(np.einsum("nij,nj->ni", J, (kd.C @ v).reshape(kd.n, kd.k.n_w)).ravel())
+                vals.append(np.einsum("nij,nj->ni", J, kd.Cv(v)).ravel())
             kd.set_time(self.t)
             out[kd.first:kd.first + kd.n_eq] = (vals[1] - vals[0]) / (2 * dt)
         return out
 
     def quadratic_velocity_term(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(Φ_q v)_q v: per equation i, (C v)ᵀ ∂²Φ_i/∂w² (C v) (zero for the linear kinds)."""
+        if self.switching:
+            self.follow_slides(q)
         out = np.zeros(self.n_eq)
         for kd in self.kinds:
             if kd.k.linear:
                 continue
-            w, cv = kd.w(q), (kd.C @ v).reshape(kd.n, kd.k.n_w)
+            w, cv = kd.w(q), kd.Cv(v)
             for e in range(kd.k.n_eq):
                 lam = np.zeros((kd.n, kd.k.n_eq))
                 lam[:, e] = 1.0
                 H = kd.k.hessian(w, kd.par, lam)
                 out[kd.first + e:kd.first + kd.n_eq:kd.k.n_eq] = np.einsum("ni,nij,nj->n", cv, H, cv)
         return out
+
+
+class _ActiveSlide:
+    """A sliding joint during a run: the element of its chain it acts on, switched by rewriting the
+    columns of its node markers (r0, r0', r1, r1') in its kind's C and its parameters L, d."""
+
+    def __init__(self, kd: _Kind, i: int, inst, system):
+        self.kd, self.i, self.inst, self.slide = kd, i, inst, inst.slide
+        self.system = system
+        self.g = system.slot_of[(self.slide.node, "r", 0)]
+        self.k = self.slide.start
+        m = system.model.m
+        # C's entries of this instance's node markers (markers 1…4 of slide_{m}d): (entry, marker, component)
+        sel = np.flatnonzero((kd.c_inst == i) & (kd.c_j >= m) & (kd.c_j < 5 * m))
+        self.entries = sel
+        self.marker = kd.c_j[sel] // m
+        self.comp = kd.c_j[sel] % m
+        self.iL, self.id = kd.k.params.index("L"), kd.k.params.index("d")
+
+    def follow(self, s: float) -> None:
+        sl, k = self.slide, self.k
+        while k + 1 < len(sl.elements) and s > sl.d[k] + sl.L[k]:
+            k += 1
+        while k > 0 and s < sl.d[k]:
+            k -= 1
+        if k != self.k:
+            self.switch(k)
+
+    def switch(self, k: int) -> None:
+        kd, so = self.kd, self.system.slot_of
+        nodes = self.slide.nodes[k]
+        for e, j, c in zip(self.entries, self.marker, self.comp):
+            kd.c_col[e] = so[(nodes[(j - 1) // 2], "r" if (j - 1) % 2 == 0 else "r_x", int(c))]
+        kd.g_cols = np.repeat(kd.c_col, kd.k.n_eq)
+        kd.__dict__.pop("C", None)  # the cached marker matrix, made again on its next use
+        kd.par[self.i, self.iL], kd.par[self.i, self.id] = self.slide.L[k], self.slide.d[k]
+        self.k = k
