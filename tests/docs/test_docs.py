@@ -196,13 +196,16 @@ def test_elements_md_beam_energy_claim():
 
 
 def test_api_reference_builds_without_warnings(tmp_path):
-    """The README's pdoc command (also a step of .ci/run) documents every runtime and generator
-    module and prints no warning."""
+    """The README's pdoc command documents every runtime and generator module and prints no
+    warning. CI builds the API reference only here (.ci/run runs the suite, no pdoc step of its own)."""
     pytest.importorskip("pdoc")
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     cmd = re.search(r"`(python -m pdoc [^`]+)`", readme).group(1)
     modules = cmd.split(" -m pdoc ")[1].split(" -o ")[0]
-    assert f"-m pdoc {modules}" in (ROOT / ".ci" / "run").read_text(encoding="utf-8")  # CI builds the same pages
+    ci = (ROOT / ".ci" / "run").read_text(encoding="utf-8")
+    # CI builds these pages through this test, once: it runs the suite and no pdoc of its own
+    assert "python -m pytest tests -n auto" in ci and "-m pdoc" not in ci
+    assert modules == "ancfgen.runtime ancfgen.generator '!ancfgen.runtime._namespace'", modules
     argv = [sys.executable, "-W", "error"] + shlex.split(cmd)[1:]
     r = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -223,3 +226,14 @@ def test_the_slurm_script_parses():
     first_cmd = next(i for i, ln in enumerate(lines) if ln.strip() and not ln.startswith("#"))
     assert all(i < first_cmd for i, ln in enumerate(lines) if ln.startswith("#SBATCH"))
     assert sum(ln.startswith("#SBATCH") for ln in lines) >= 4 and "srun" in lines[-1]
+
+
+def test_the_readme_quotes_the_demos_own_time_estimate():
+    """The README's demo timings are what `ancfgen demo` itself estimates in its header on 2 cores
+    (examples/demo.py's per-job CPU table over the workers): one source, so that they cannot drift
+    apart again (issue 26: the header said 95 s and 29 s, the README 75 s and 17 s)."""
+    from ancfgen.examples.demo import estimate_s
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    m = re.search(r"`ancfgen demo` about (\d+) s with a warm kernel cache.*?`--quick` about (\d+) s", readme)
+    assert m, "the README's demo timings sentence changed: keep it quoting the demo's estimate"
+    assert (int(m.group(1)), int(m.group(2))) == (round(estimate_s(False)), round(estimate_s(True)))
