@@ -9,7 +9,7 @@ generalized-α ρ∞ = 0.9 (Arnold–Brüls, index 3), full Newton, increment cr
 step h, one thread; each side from scratch (a fresh model every run), best of 3 (--quick) or 5 runs,
 interleaved.
 
-    python benchmarks/multibody_exudyn.py [--quick] [--four-bar]
+    python benchmarks/multibody_exudyn.py [--quick] [--four-bar] [--modified]
 """
 from __future__ import annotations
 
@@ -58,6 +58,11 @@ def main(argv: list[str]) -> int:
     if "--four-bar" not in argv:  # --four-bar: only the four-bar's tables
         _table("flexible slider-crank", slider_crank, ns, 1e-4, 0.01 if quick else 0.04, repeat)
         _table("spin-up (Simo & Vu-Quoc)", spin_up, ns, 0.01, 1.0 if quick else 4.0, repeat)
+        if "--modified" in argv:  # each side's modified Newton (the setting of Exudyn's own examples)
+            mod = {"newton": "modified"}
+            _table("flexible slider-crank, modified Newton", slider_crank, ns, 1e-4, 0.01 if quick else 0.04, repeat,
+                   mod, mod)
+            _table("spin-up, modified Newton", spin_up, ns, 0.01, 1.0 if quick else 4.0, repeat, mod, mod)
     # the four-bar's coupler: the same law on both sides (spatial_cable_gi / ObjectANCFCable), then our fully
     # parameterised coupler against the same Exudyn cable (different models: equal n and h only)
     tf = 0.5 if quick else 1.0
