@@ -41,6 +41,9 @@ SOLVE_BYTES_A, SOLVE_BYTES_C = 4.0e3, 0.25e3
 BUILD_BYTES_PER_COORDINATE = 0.2e3
 
 
+SMALL_MODEL_BYTES = 64 << 20  # below this solve estimate (~7 000 coordinates) Model.build does not check
+
+
 def solve_bytes(n: int) -> float:
     """A lower bound of a serial sparse solve's peak memory (bytes) for n coordinates."""
     return n * (SOLVE_BYTES_A + SOLVE_BYTES_C * math.log2(max(n, 2)))
@@ -201,6 +204,8 @@ def model_fits_in_memory(model, n: int) -> None:
     is available, or (a single process) when the serial solve of a plate or shell model surely would,
     so that neither the build nor the solve runs for minutes first (a 700 × 700 bfs_plate built for
     41 s, then ran 173 s into an out-of-memory failure)."""
+    if solve_bytes(n) <= SMALL_MODEL_BYTES:  # a small model: not worth the ~0.1 ms of asking the system
+        return
     from ..linalg.cholmod import memory_available
     have = memory_available()
     if not have:

@@ -161,7 +161,7 @@ def test_missing_cholmod_is_said_once(monkeypatch, caplog):
 def test_factor_too_large_for_memory_is_refused_before_factorising(monkeypatch):
     monkeypatch.setattr(sparse, "memory_available", lambda: 1000)
     m, _ = _plate(5)
-    s = m.build()
+    s = m.build(check_memory=False)  # past the estimate of Model.build: the factor's own refusal is tested here
     with pytest.raises(Exception, match="needs about .* GiB"):
         s.pattern.cholmod
 

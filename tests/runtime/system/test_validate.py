@@ -216,10 +216,13 @@ def test_a_plate_model_too_big_for_memory_is_refused_before_any_factor(monkeypat
 def test_a_model_whose_build_or_serial_solve_cannot_fit_is_refused_before_it_is_built(monkeypatch):
     """Model.build estimates first (before: a 700 × 700 bfs_plate built for 41 s, then ran out of memory)."""
     from ancfgen.runtime.linalg import cholmod
+    from ancfgen.runtime.system import validate
     from ancfgen.runtime.system.validate import BUILD_BYTES_PER_COORDINATE, solve_bytes
     m, _ = builders.plate("bfs_plate", 8, edges="cccc", gravity=9.81)
     n = sum(len(v) for v in m.node_vectors) * m.m
     monkeypatch.setattr(cholmod, "memory_available", lambda: int(0.5 * solve_bytes(n)))
+    assert m.build().n == n  # a small model is not estimated (SMALL_MODEL_BYTES): the solvers still check
+    monkeypatch.setattr(validate, "SMALL_MODEL_BYTES", 0)  # this one stands for a large one
     with pytest.raises(ModelError, match=rf"this model has {n} coordinates: a serial solve .* What fits: .* "
                                          r"Model.build\(check_memory=False\) builds it anyway"):
         m.build()
