@@ -152,7 +152,10 @@ class _LocalPattern:
     @staticmethod
     def add(out: np.ndarray, lo: int, hi: int, rel: np.ndarray, values: np.ndarray) -> None:
         """out[lo:hi] += the values summed by their chunk-relative positions (hi − lo: dropped)."""
-        if hi > lo:
+        if hi - lo > 4 * rel.size:  # a chunk touching far-apart columns (a partition's halo): no
+            keep = rel < hi - lo     # transient of the whole range (+0.3 GB at 256² on 2 ranks)
+            np.add.at(out, lo + rel[keep], values.reshape(-1)[keep])
+        elif hi > lo:
             out[lo:hi] += np.bincount(rel, weights=values.reshape(-1), minlength=hi - lo + 1)[:hi - lo]
 
 
@@ -164,19 +167,13 @@ class _Distributed:
         self.comm = PETSc.COMM_WORLD
         self.rank, self.size = self.comm.getRank(), self.comm.getSize()
         self.system = system
-        n = system.free.size
-        self.x = PETSc.Vec().createMPI((PETSc.DECIDE, n), comm=self.comm)
+        own, self.n = self._ownership(system)
+        self.x = PETSc.Vec().createMPI((own, self.n), comm=self.comm)
         self.lo, self.hi = self.x.getOwnershipRange()
         self.ranges = np.asarray(self.x.getOwnershipRanges(), dtype=np.int64)
-        # this rank's elements: a contiguous share of every set, and the free coordinates they touch
         from ...linalg.linsolve import _sorted_unique
-        self.parts, need = [], []
-        for st in system.sets:
-            a, b = st.n * self.rank // self.size, st.n * (self.rank + 1) // self.size
-            dm = st.dof_map[a:b]
-            red = system.reduced[dm]
-            self.parts.append((st, a, b, dm, red))
-            need.append(red[red >= 0])
+        self.parts = self._elements(system)
+        need = [red[red >= 0] for *_, red in self.parts]
         need = _sorted_unique(np.concatenate(need)) if need else np.zeros(0, np.int64)
         self.need = need.astype(PETSc.IntType)
         # the reference measures of this rank's elements only (the System computes none of them for
@@ -209,6 +206,20 @@ class _Distributed:
             opts.setValue("pc_gamg_reuse_interpolation", "0")
         self.ksp.setOperators(self.A)
         self.ksp.setFromOptions()
+
+    def _ownership(self, system) -> tuple[int, int]:
+        """(owned free coordinates or PETSc.DECIDE, all free coordinates): PETSc's default blocks."""
+        return self.PETSc.DECIDE, int(system.free.size)
+
+    def _elements(self, system) -> list[tuple]:
+        """This rank's elements, per set (set, first, end, dof map, free numbers): a contiguous share
+        of every set, in the mesh's order (runtime/engines/petsc/distributed.py: a partition)."""
+        parts = []
+        for st in system.sets:
+            a, b = st.n * self.rank // self.size, st.n * (self.rank + 1) // self.size
+            dm = st.dof_map[a:b]
+            parts.append((st, a, b, dm, system.reduced[dm]))
+        return parts
 
     def _check_e0(self) -> None:
         from ...system.validate import element_data
@@ -250,7 +261,7 @@ class _Distributed:
             V.assemblyEnd()
             out.append(np.rint(V.getArray(readonly=True)).astype(np.int64))
             V.destroy()
-        m, n = self.hi - self.lo, self.system.free.size
+        m, n = self.hi - self.lo, self.n
         return (np.minimum(out[0], m).astype(PETSc.IntType), np.minimum(out[1], n - m).astype(PETSc.IntType))
 
     def _rigid_modes(self):
@@ -258,7 +269,24 @@ class _Distributed:
         motions on the owned free coordinates, orthonormalised: m translations of the positions,
         and the infinitesimal rotations e_k × v applied to every nodal vector v (position and
         slopes) of the reference, which leave every strain of the stress-free state unchanged."""
-        PETSc, s = self.PETSc, self.system
+        B = self._rigid_basis()
+        vecs = []
+        for k in range(B.shape[1]):
+            v = self.x.duplicate()
+            v.setArray(B[:, k])
+            for w in vecs:  # Gram–Schmidt, twice for round-off (MatNullSpaceCreate needs orthonormal)
+                v.axpy(-v.dot(w), w)
+            for w in vecs:
+                v.axpy(-v.dot(w), w)
+            nv = v.norm()
+            if nv > 1e-10 * max(1.0, np.sqrt(B.shape[0])):
+                v.scale(1.0 / nv)
+                vecs.append(v)
+        return self.PETSc.NullSpace().create(vectors=vecs, comm=self.comm)
+
+    def _rigid_basis(self) -> np.ndarray:
+        """The rigid-body motions on the owned free coordinates (rows), not yet orthonormal."""
+        s = self.system
         m = s.model.m
         own = s.free[self.lo:self.hi]
         where = np.full(s.n, -1, dtype=np.int64)
@@ -283,23 +311,11 @@ class _Distributed:
                     else:
                         rot = (-val[:, 1], val[:, 0])[c]
                     B[w[sel], m + j] = rot[sel]
-        vecs = []
-        for k in range(B.shape[1]):
-            v = self.x.duplicate()
-            v.setArray(B[:, k])
-            for w in vecs:  # Gram–Schmidt, twice for round-off (MatNullSpaceCreate needs orthonormal)
-                v.axpy(-v.dot(w), w)
-            for w in vecs:
-                v.axpy(-v.dot(w), w)
-            nv = v.norm()
-            if nv > 1e-10 * max(1.0, np.sqrt(own.size)):
-                v.scale(1.0 / nv)
-                vecs.append(v)
-        return PETSc.NullSpace().create(vectors=vecs, comm=self.comm)
+        return B
 
     def new_matrix(self):
         """A parallel AIJ matrix preallocated with the pattern of the reduced tangent."""
-        PETSc, n, m = self.PETSc, self.system.free.size, self.hi - self.lo
+        PETSc, n, m = self.PETSc, self.n, self.hi - self.lo
         A = PETSc.Mat().createAIJ(((m, n), (m, n)), nnz=self.nnz, comm=self.comm)
         A.setOption(PETSc.Mat.Option.SYMMETRIC, True)
         return A
@@ -390,6 +406,12 @@ class PetscEngine(Engine):
     def usable(cls, system, explicit: bool) -> bool:
         petsc()  # a ModelError naming what to install
         return True
+
+    @classmethod
+    def make(cls, system) -> "PetscEngine":
+        """A system built by partitions (runtime/engines/petsc/distributed.py) names its variant."""
+        variant = getattr(system, "petsc_engine", None)
+        return variant(system) if variant is not None else cls(system)
 
     def __init__(self, system):
         super().__init__(system)
@@ -551,7 +573,7 @@ def _iterative_failure(ctx, reason: int) -> ConvergenceError:
 def _singular(system, q: np.ndarray) -> SingularModelError:
     """The serial runtime's message (it names the free coordinates), computed on every rank when
     the model is small enough for a serial factorisation on each."""
-    if system.free.size <= SERIAL_MESSAGE_LIMIT:
+    if not getattr(system, "distributed", False) and system.free.size <= SERIAL_MESSAGE_LIMIT:
         _, K = system.force_and_tangent_data(q)
         try:
             system.pattern.factor(K)
