@@ -96,6 +96,7 @@ def main() -> None:
     ap.add_argument("--ranks", type=int, nargs="+", default=[1, 2, 4])
     ap.add_argument("--modes", nargs="+", default=["replicated", "distributed"])
     ap.add_argument("--solve", action="store_true")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per case: the table gives the lowest and highest peak")
     ap.add_argument("--json")
     ap.add_argument("--child", nargs=2)
     a = ap.parse_args()
@@ -106,19 +107,23 @@ def main() -> None:
     phases = ["petsc", "build", "setup", "assembly"] + (["solve"] if a.solve else [])
     print(f"peak RSS per rank, MB (largest rank); phases: {', '.join(phases)}")
     print("| plate | coordinates (free) | path | ranks | " + " | ".join(phases) + " | ghost coords (max) | vs 1 rank |")
-    print("| --- " * (7 + len(phases)) + "|")
+    print("| --- " * (6 + len(phases)) + "|")
     for n in a.sizes:
         for mode in a.modes:
             base = None
             for r in a.ranks:
-                out = run(n, r, mode, a.solve)
-                peak = {ph: max(o["rss"][ph] for o in out) for ph in phases}
-                top = peak[phases[-1]]
+                runs = [run(n, r, mode, a.solve) for _ in range(a.repeat)]
+                peaks = [{ph: max(o["rss"][ph] for o in out) for ph in phases} for out in runs]
+                lo = {ph: min(p[ph] for p in peaks) for ph in phases}
+                hi = {ph: max(p[ph] for p in peaks) for ph in phases}
+                top = (lo[phases[-1]], hi[phases[-1]])
                 base = top if r == 1 else base
-                ratio = f"{top / base:.2f}×" if base else "–"
-                rows.append(dict(n=n, mode=mode, ranks=r, peak=peak, out=out))
-                print(f"| {n}² | {out[0]['n']:,} | {mode} | {r} | " + " | ".join(f"{peak[ph]:.0f}" for ph in phases)
-                      + f" | {max(o['ghost'] for o in out):,} | {ratio} |", flush=True)
+                # the ratio's range: the lowest over the highest 1-rank peak, and the other way round
+                ratio = (f"{top[0] / base[1]:.2f}–{top[1] / base[0]:.2f}×" if a.repeat > 1 else f"{top[0] / base[0]:.2f}×")
+                rows.append(dict(n=n, mode=mode, ranks=r, peaks=peaks, runs=runs))
+                cell = (lambda ph: f"{lo[ph]:.0f}–{hi[ph]:.0f}" if a.repeat > 1 else f"{lo[ph]:.0f}")
+                print(f"| {n}² | {runs[0][0]['n']:,} | {mode} | {r} | " + " | ".join(cell(ph) for ph in phases)
+                      + f" | {max(o['ghost'] for o in runs[0]):,} | {ratio} |", flush=True)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(rows, fh, indent=1)

@@ -95,7 +95,8 @@ def write_pvtu(system, q: np.ndarray, path: str | Path, points: int = 9) -> Path
     rank samples the elements it owns in the PETSc engine (a contiguous share of every set) and
     writes them as ``<stem>_<rank>.vtu`` next to ``path``; rank 0 writes ``path``, the .pvtu that
     lists the pieces, which ParaView opens as one mesh. ``q`` is the whole state, as every rank
-    holds it after ``solve_static``/``integrate(engine="petsc")``. On one rank: one piece."""
+    holds it after ``solve_static``/``integrate(engine="petsc")``, or, for a system built by
+    partitions (``DistributedPlateGrid``), the rank's local state. On one rank: one piece."""
     from xml.sax.saxutils import quoteattr
 
     from ..errors import ModelError
@@ -107,9 +108,12 @@ def write_pvtu(system, q: np.ndarray, path: str | Path, points: int = 9) -> Path
     rank, size = comm.getRank(), comm.getSize()
 
     def share(n: int, r: int) -> slice:  # the engine's element partition (petsc_engine._Distributed)
+        if getattr(system, "distributed", False):  # a LocalSystem: the rank's elements, q its local state
+            return slice(None)
         return slice(n * r // size, n * (r + 1) // size)
 
-    has = [any(share(st.n, r).stop > share(st.n, r).start for st in system.sets) for r in range(size)]
+    mine = any(len(range(st.n)[share(st.n, rank)]) for st in system.sets)
+    has = comm.tompi4py().allgather(mine) if size > 1 else [mine]
     path.parent.mkdir(parents=True, exist_ok=True)
     piece = lambda r: f"{path.stem}_{r}.vtu"  # noqa: E731
     error = None

@@ -61,8 +61,12 @@ SCRIPT = textwrap.dedent('''
     res = dict(elements=s.elements.tolist(), n_own=s.n_own, n_free=s.n_free, partition=s.partition,
                own_numbers=sorted(s.red[s.own_local].tolist()), nodes=int(s.nodes.size),
                largest_array=max(v.size for v in vars(s).values() if isinstance(v, np.ndarray)))
-    if what == "static":
+    if what in ("static", "pvtu"):
         r = solve_static(s, engine="petsc", load_steps=2)
+    if what == "pvtu":
+        from ancfgen.runtime.vtk import write_pvtu
+        res["pvtu"] = str(write_pvtu(s, r.q, out + ".pvtu", points=3))
+    if what == "static":
         G = s.gather(r.q)
         Q0 = s.gather(s.q0)
         res.update(iterations=r.iterations)
@@ -182,3 +186,30 @@ def test_description_errors_are_the_serial_ones():
         d.clamp_edge("north")
     with pytest.raises(ModelError, match="use one of"):
         DistributedPlateGrid("bfs_plate", 4, 4, 1.0, 1.0, partitioner="metis", **SECTION).build()
+
+
+@pytest.mark.parametrize("ranks", [1, 3])
+@pytest.mark.equivalence
+def test_distributed_pvtu_pieces_make_the_serial_vtu(tmp_path, ranks):
+    """Equivalence: write_pvtu of the distributed state, one piece per rank with its own elements;
+    all pieces' sample points and displacements are those of the serial write_vtu of the serial
+    solution (matched by reference position: the pieces hold the elements in partition order)."""
+    meshio = pytest.importorskip("meshio")
+    from ancfgen.runtime.vtk import write_vtu
+    s, _ = _serial()
+    ref = meshio.read(write_vtu(s, solve_static(s, load_steps=2).q, tmp_path / "serial.vtu", points=3))
+    res = _run(tmp_path, ranks, 5, what="pvtu")
+    pvtu = Path(res[0]["pvtu"])
+    pieces = [meshio.read(pvtu.parent / f"{pvtu.stem}_{k}.vtu") for k in range(ranks)]
+    assert sum(len(p.cells[0].data) for p in pieces) == len(ref.cells[0].data)
+
+    def rows(points, disp):
+        ref_pos = np.round(points - disp, 9)
+        order = np.lexsort(ref_pos.T[::-1])
+        return ref_pos[order], disp[order]
+
+    got = rows(np.concatenate([p.points for p in pieces]), np.concatenate([p.point_data["displacement"] for p in pieces]))
+    want = rows(ref.points, ref.point_data["displacement"])
+    np.testing.assert_array_equal(got[0], want[0])
+    scale = np.abs(want[1]).max()
+    np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-9 * scale)
