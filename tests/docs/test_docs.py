@@ -45,6 +45,8 @@ ELSEWHERE = {
         (".ci/run", 'PIP_NO_CACHE_DIR=1 pip install -q -c .ci/constraints.txt --no-build-isolation ".[mpi]"'),
     "mpiexec -n 2 python docs/examples/parallel_plate.py":
         ("tests/runtime/engines/test_petsc.py", '"docs" / "examples" / "parallel_plate.py"'),
+    "mpiexec -n 2 python docs/examples/parallel_grid.py":
+        ("tests/runtime/engines/test_petsc_distributed.py", '"docs" / "examples" / "parallel_grid.py"'),
     "sbatch docs/parallel.sbatch my_model.py": ("tests/docs/test_docs.py", '["bash", "-n", str(ROOT / "docs" / "parallel.sbatch")]'),
 }
 # Not run: they need several hosts or a Slurm cluster (the batch script's syntax is checked below).

@@ -213,3 +213,19 @@ def test_distributed_pvtu_pieces_make_the_serial_vtu(tmp_path, ranks):
     np.testing.assert_array_equal(got[0], want[0])
     scale = np.abs(want[1]).max()
     np.testing.assert_allclose(got[1], want[1], rtol=0, atol=1e-9 * scale)
+
+
+def test_the_distributed_docs_example_runs_on_two_ranks(tmp_path):
+    """docs/examples/parallel_grid.py under mpiexec -n 2: the clamped plate's centre deflection
+    against the Kirchhoff series (printed by the script), and its .pvtu with one piece per rank."""
+    import re
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
+               OPENBLAS_NUM_THREADS="1", OMPI_MCA_rmaps_base_oversubscribe="1")
+    script = Path(__file__).resolve().parents[3] / "docs" / "examples" / "parallel_grid.py"
+    p = subprocess.run([MPIEXEC, "-n", "2", sys.executable, str(script), "8", str(tmp_path / "grid.pvtu")], env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    w, w_k = map(float, re.search(r"centre deflection (\S+) m \(Kirchhoff series (\S+) m\)", p.stdout).groups())
+    assert abs(w / w_k - 1) < 5e-3, (w, w_k)
+    assert len(re.findall(r"rank \d: \d+ elements", p.stdout)) == 2, p.stdout
+    assert {f.name for f in tmp_path.iterdir()} == {"grid.pvtu", "grid_0.vtu", "grid_1.vtu"}
