@@ -5,7 +5,8 @@ engine="petsc")`` or ``integrate(..., engine="petsc")``: every rank builds the s
 System — the numbering, constraint elimination and loads, about 0.1 kB per coordinate; the
 reference measures e0 are computed (and checked finite) for the rank's own elements only, and the
 serial engines' sparsity pattern and mass matrix are built only on first use, which this engine
-never makes — and every rank runs the solvers' loops (load stepping, Newton, the generalized-α
+never makes; a plate grid built by partitions, runtime/engines/petsc/distributed.py, gives each
+rank only its part — and every rank runs the solvers' loops (load stepping, Newton, the generalized-α
 step, recording: runtime/solvers/) on this engine's primitives (``PetscEngine``):
 
 - rank r owns a contiguous block of the free coordinates (PETSc's default row layout) and a
