@@ -121,6 +121,10 @@ class LocalSystem:
         k, part = partition(comm, order, d.partitioner)
         self.partition = stats(comm, order, k, part)
         mine = redistribute(comm, k, part)
+        empty = comm.tompi4py().allgather(int(mine.size == 0)) if size > 1 else [int(mine.size == 0)]
+        if any(empty):  # on every rank: an empty rank would leave the others waiting in a collective call
+            raise ModelError(f"DistributedPlateGrid: rank {empty.index(1)} of {size} got no elements of the "
+                             f"{nx} × {ny} grid; use fewer ranks or a finer grid")
         g = order.grid_index(mine)
         ei, ej = g % nx, g // nx
         corners = [(int(round(xi)), int(round(eta))) for xi, eta in el.node_reference]
@@ -162,7 +166,7 @@ class LocalSystem:
         self.fixed_idx = np.flatnonzero(fixed)
         self.fixed_val = np.where(np.isnan(value), self.q0, value)[self.fixed_idx]
         # 3. global free numbers: owned nodes in blocks by rank, halo numbers from their owners
-        nfree = (~fixed.reshape(nodes.size, -1)).sum(axis=1)
+        nfree = (~fixed.reshape(nodes.size, self.dpn)).sum(axis=1)
         counts = np.where(self.owned, nfree, 0)
         mpi = comm.tompi4py()
         self.n_own = int(counts.sum())
@@ -181,7 +185,7 @@ class LocalSystem:
         first = np.rint(loc.getArray(readonly=True)).astype(np.int64)
         for o in (sc, loc, idx, V):
             o.destroy()
-        free = ~fixed.reshape(nodes.size, -1)
+        free = ~fixed.reshape(nodes.size, self.dpn)
         rank_in_node = np.cumsum(free, axis=1) - 1
         self.red = np.where(free, first[:, None] + rank_in_node, -1).reshape(-1)
         own_coord = np.repeat(self.owned, self.dpn) & (self.red >= 0)
@@ -237,7 +241,7 @@ class LocalSystem:
         """The whole grid's coordinates on ``root`` ((ny + 1, nx + 1, coordinates per node), in the
         order of ``coordinate``); None on the other ranks (collective)."""
         d = self.description
-        mine = (self.nodes[self.owned], np.asarray(q).reshape(self.nodes.size, -1)[self.owned])
+        mine = (self.nodes[self.owned], np.asarray(q).reshape(self.nodes.size, self.dpn)[self.owned])
         got = self.comm.tompi4py().gather(mine, root=root)
         if got is None:
             return None

@@ -229,3 +229,29 @@ def test_the_distributed_docs_example_runs_on_two_ranks(tmp_path):
     assert abs(w / w_k - 1) < 5e-3, (w, w_k)
     assert len(re.findall(r"rank \d: \d+ elements", p.stdout)) == 2, p.stdout
     assert {f.name for f in tmp_path.iterdir()} == {"grid.pvtu", "grid_0.vtu", "grid_1.vtu"}
+
+
+def test_a_rank_without_elements_is_an_error_on_every_rank(tmp_path):
+    """A 2 × 1 grid on 3 ranks leaves a rank empty: a ModelError on every rank, not a hang."""
+    script = tmp_path / "empty.py"
+    script.write_text(textwrap.dedent(f'''
+        import sys
+        from mpi4py import MPI
+        from ancfgen.runtime.engines.petsc.distributed import DistributedPlateGrid
+        from ancfgen.runtime.errors import ModelError
+        d = DistributedPlateGrid("bfs_plate", 2, 1, 1.0, 1.0, **{SECTION!r})
+        try:
+            d.build()
+            msg = "built"
+        except ModelError as exc:
+            msg = str(exc)
+        open(sys.argv[1] + f".{{MPI.COMM_WORLD.Get_rank()}}", "w").write(msg)
+    '''))
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMP_NUM_THREADS="1",
+               OPENBLAS_NUM_THREADS="1", OMPI_MCA_rmaps_base_oversubscribe="1")
+    out = tmp_path / "msg"
+    p = subprocess.run([MPIEXEC, "-n", "3", sys.executable, str(script), str(out)], env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    msgs = [Path(f"{out}.{k}").read_text() for k in range(3)]
+    assert len(set(msgs)) == 1 and "got no elements of the 2 × 1 grid; use fewer ranks" in msgs[0], msgs
