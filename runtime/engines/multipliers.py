@@ -32,7 +32,7 @@ import scipy.sparse as sps
 
 from ..errors import SettingsError, SingularModelError
 from .base import NonFiniteMatrix, SerialEngine
-from .saddle import NativeSaddle
+from .saddle import DENSE_MAX, NativeSaddle
 
 log = logging.getLogger("ancfgen")
 
@@ -59,6 +59,7 @@ class MultiplierEngine(SerialEngine):
         self._D = None
         self._Kdiag = None
         self._Adense = None
+        self._pairs = None  # per element set: its free–free tangent entries (_element_pairs)
         # a sliding joint: its range check and its switch between elements are in Python (system/constraints.py)
         self._native = NativeSaddle.make(self) if self.use_native and not self.mb.slides else None
         self._dense_native = self._native is not None and self.nx + self.nl <= self.DENSE_MAX
@@ -99,11 +100,11 @@ class MultiplierEngine(SerialEngine):
         return self.mb.torque_forces(q) if self.mb.has_torques else None
 
     # ------------------------------------------------------------------ operators
-    DENSE_MAX = 600  # unknowns (coordinates + multipliers) up to which A is dense (LAPACK getrf)
+    DENSE_MAX = DENSE_MAX  # unknowns (coordinates + multipliers) up to which A is dense (LAPACK getrf)
 
     def _element_pairs(self):
         """Per element set, the flat (row, col) positions of its free–free tangent entries."""
-        if getattr(self, "_pairs", None) is None:
+        if self._pairs is None:
             s = self.system
             self._pairs = []
             for sd in s.sets:
@@ -113,8 +114,7 @@ class MultiplierEngine(SerialEngine):
                 C = np.tile(rr, (1, nd)).ravel()
                 keep = (R >= 0) & (C >= 0)
                 self._pairs.append((np.flatnonzero(keep), R[keep], C[keep]))
-            Mc = self.Mf.tocoo()
-            self._M = (Mc.row.astype(np.int64), Mc.col.astype(np.int64), Mc.data)
+            self._M = s.M_free_triplets
         return self._pairs
 
     def _native_forces(self, x, q, tangent: bool, c_f: float, c_m: float):

@@ -69,7 +69,7 @@ typedef struct {
     const int32_t *perm;           /* (N) */
     double *A;
     int *ipiv;                     /* (N) */
-    uintptr_t getrf, getrs, gbtrf, gbtrs;
+    uintptr_t getrf, getrs;        /* LAPACK's dgetrf/dgetrs (dense, above LU_SMALL unknowns) */
     double mbar;                   /* mean |diag M| (the multiplier scaling) */
     double scale;                  /* s of the last factorisation */
     double pivot_tol;
@@ -102,8 +102,6 @@ typedef void (*c_hess_fn)(int, const double *, const double *, const double *, d
 /* scipy.linalg.cython_lapack's Fortran-style entry points */
 typedef void (*getrf_fn)(int *, int *, double *, int *, int *, int *);
 typedef void (*getrs_fn)(char *, int *, int *, double *, int *, int *, double *, int *, int *);
-typedef void (*gbtrf_fn)(int *, int *, int *, int *, double *, int *, int *, int *);
-typedef void (*gbtrs_fn)(char *, int *, int *, int *, int *, double *, int *, int *, double *, int *, int *);
 
 #define AT(C, i, j) ((C)->A[(C)->off + (int64_t)(C)->perm[i] * (C)->rs + (int64_t)(C)->perm[j] * (C)->cs])
 

@@ -25,18 +25,19 @@ DENSE, LAPACK_DENSE, LAPACK_BAND = 0, 1, 2
 PIVOT_TOL = 1e-13  # |U_jj| ≤ PIVOT_TOL · max |U_jj|: singular (the Python path's test)
 # stored entries of the band (ldab·N) against N² above which the dense LU is used instead
 BAND_FRACTION = 0.5
+DENSE_MAX = 600  # unknowns up to which the Python path's matrix is dense (LAPACK getrf), and the fast path may be
 SMALL = 64  # unknowns up to which the fast path's matrix is dense without looking for a band
 
 
 def lapack_addresses() -> dict[str, int]:
-    """Addresses of LAPACK's dgetrf/dgetrs/dgbtrf/dgbtrs from scipy.linalg.cython_lapack."""
+    """Addresses of LAPACK's dgetrf/dgetrs from scipy.linalg.cython_lapack (the band LU is saddle.c's own)."""
     from scipy.linalg import cython_lapack
     get_name = ctypes.pythonapi.PyCapsule_GetName
     get_name.restype, get_name.argtypes = ctypes.c_char_p, [ctypes.py_object]
     get_ptr = ctypes.pythonapi.PyCapsule_GetPointer
     get_ptr.restype, get_ptr.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
     out = {}
-    for fn in ("dgetrf", "dgetrs", "dgbtrf", "dgbtrs"):
+    for fn in ("dgetrf", "dgetrs"):
         cap = cython_lapack.__pyx_capi__[fn]
         out[fn] = int(get_ptr(cap, get_name(cap)))
     return out
@@ -60,7 +61,7 @@ class NativeSaddle:
     """The structs and buffers of runtime/engines/saddle.c for one system (``make`` gives None when
     they cannot be built: the numpy path runs)."""
 
-    DENSE_MAX = 600  # unknowns up to which the Python path's matrix is a dense array
+    DENSE_MAX = DENSE_MAX
     @classmethod
     def make(cls, eng) -> "NativeSaddle | None":
         try:
@@ -124,7 +125,7 @@ class NativeSaddle:
         self._Qg = self._arr(s.Q_gravity)
         self._tq, self.torque_amp = self._torques(mb, s)
         self._eng = eng
-        self._dense = self._fast = self.A = None
+        self._dense = self._fast = self._plain = self._lay = self.A = None
         # the fast path's state buffers: x, v, a, f, F_n, F_n+1 (unknowns [x; λ])
         self.state = [self._arr(np.zeros(N)) for _ in range(6)]
         self.pstate = [self._p(b) for b in self.state]
@@ -185,7 +186,7 @@ class NativeSaddle:
         C.ipiv = self._p(self._arr(np.zeros(max(N, 1)), np.int32), "int")
         if storage != DENSE:
             adr = lapack_addresses()
-            C.getrf, C.getrs, C.gbtrf, C.gbtrs = adr["dgetrf"], adr["dgetrs"], adr["dgbtrf"], adr["dgbtrs"]
+            C.getrf, C.getrs = adr["dgetrf"], adr["dgetrs"]
         C.mbar, C.pivot_tol, C.fact_valid = self.mbar, PIVOT_TOL, 0
         C.Qg = self._p(self._Qg)
         C.tq = self.ffi.NULL if storage == DENSE or self._tq is None else self._tq  # the dense path adds its own
@@ -205,7 +206,7 @@ class NativeSaddle:
     @property
     def plain(self):
         """A context for what needs no matrix (energies, Φ_t): dense layout, no matrix buffer."""
-        if getattr(self, "_plain", None) is None:
+        if self._plain is None:
             self._plain = self._context(DENSE, np.arange(self.N, dtype=np.int32), 0, self._arr(np.zeros(1)))
             self._plain.size = 0  # no matrix: a tangent call would write nothing
         return self._plain
@@ -246,7 +247,7 @@ class NativeSaddle:
         """(storage, permutation, bandwidth) of the fast path's matrix, decided once: band storage
         after RCM when the band is narrow, else dense; small systems dense without an ordering (its
         cost is below a band's set-up)."""
-        if getattr(self, "_lay", None) is None:
+        if self._lay is None:
             N = self.N
             perm, kl = self.ordering() if N > SMALL else (np.arange(N, dtype=np.int32), N)
             if (3 * kl + 1) * N <= BAND_FRACTION * N * N:
@@ -270,13 +271,9 @@ class NativeSaddle:
         eng, N, nx = self._eng, self.N, self.nx
         s, mb = eng.system, eng.mb
         rows, cols = [self.M[0]], [self.M[1]]
-        for sd in s.sets:
-            r = s.reduced[sd.dof_map]
-            R = np.repeat(r, r.shape[1], axis=1).ravel()
-            Cc = np.tile(r, (1, r.shape[1])).ravel()
-            k = (R >= 0) & (Cc >= 0)
-            rows.append(R[k])
-            cols.append(Cc[k])
+        for _, R, Cc in eng._element_pairs():
+            rows.append(R)
+            cols.append(Cc)
         for kd in mb.kinds:
             red = s.reduced[kd.c_col]
             ne = kd.k.n_eq
@@ -320,7 +317,6 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
     power of the drivers and loads in time, largest violation)."""
     nat, mb, s = eng._native, eng.mb, eng.system
     N, nx = nat.N, nat.nx
-    tol = _Tol(atol, rtol, max_iter)
     x, vx = eng.vector(q), eng.vector(v)
     eng.at_time(0.0)
     F = eng.external()
@@ -414,11 +410,6 @@ def run_dynamic(eng, q: np.ndarray, v: np.ndarray, *, t_end: float, h: float, mi
 
 
 DT_POWER = 1e-5  # the drivers' central difference for Φ_t
-
-
-class _Tol:
-    def __init__(self, atol, rtol, max_iter):
-        self.atol, self.rtol, self.max_iter = atol, rtol, max_iter
 
 
 class _Rows:

@@ -116,6 +116,17 @@ class ElementSet:
         return self.connectivity.shape[0]
 
 
+def _damping_coefficient(what: str, v, why: str) -> float:
+    """A damping coefficient as a finite float ≥ 0, or a ModelError naming ``what`` (and ``why``)."""
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ModelError(f"{what} = {show(v)} is not a number") from None
+    if not math.isfinite(x) or x < 0:
+        raise ModelError(f"{what} = {show(v)} must be finite and ≥ 0 {why}")
+    return x
+
+
 @dataclass
 class Model:
     """A structure under construction. ``build()`` turns it into an assembled ``System``."""
@@ -407,17 +418,9 @@ class Model:
     def add_rayleigh_damping(self, alpha_m: float = 0.0, beta_k: float = 0.0) -> None:
         """Rayleigh damping C = α_M M + β_K K(q_ref), K at the reference state (system/damping.py): a mode
         of circular frequency ω gets the damping ratio ζ = (α_M/ω + β_K ω)/2."""
-        coef = []
-        for name, v in (("alpha_m", alpha_m), ("beta_k", beta_k)):
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ModelError(f"Rayleigh damping {name} = {show(v)} is not a number") from None
-            if not math.isfinite(v) or v < 0:
-                raise ModelError(f"Rayleigh damping {name} = {show(v)} must be finite and ≥ 0 (a negative "
-                                 "coefficient feeds energy in); for target ratios use damping.rayleigh_coefficients")
-            coef.append(v)
-        self.rayleigh = (coef[0], coef[1])
+        self.rayleigh = tuple(_damping_coefficient(f"Rayleigh damping {name}", v, "(a negative coefficient feeds "
+                                                   "energy in); for target ratios use damping.rayleigh_coefficients")
+                              for name, v in (("alpha_m", alpha_m), ("beta_k", beta_k)))
 
     def add_material_damping(self, element_set: ElementSet, alpha: float | dict[str, float]) -> None:
         """Kelvin–Voigt damping of an element set's material, from its generated damping kernels: the
@@ -441,16 +444,8 @@ class Model:
             values = [alpha.get(t, 0.0) for t in terms]
         else:
             values = [alpha] * len(terms)
-        row = []
-        for t, v in zip(terms, values):
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ModelError(f"material damping α of term {t!r} = {show(v)} is not a number") from None
-            if not math.isfinite(v) or v < 0:
-                raise ModelError(f"material damping α of term {t!r} = {show(v)} must be finite and ≥ 0 (a time in s; "
-                                 "a negative one feeds energy in)")
-            row.append(v)
+        row = [_damping_coefficient(f"material damping α of term {t!r}", v, "(a time in s; a negative one feeds "
+                                    "energy in)") for t, v in zip(terms, values)]
         self.material_damping = [(i, a) for i, a in self.material_damping if i != idx]  # the last call counts
         self.material_damping.append((idx, np.tile(np.array(row), (element_set.n, 1))))
 

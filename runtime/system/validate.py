@@ -9,6 +9,7 @@ native engine's entry points) call ``state_vector`` at their very top.
 from __future__ import annotations
 
 import math
+import os
 import warnings
 from typing import Any
 
@@ -216,7 +217,6 @@ def model_fits_in_memory(model, n: int) -> None:
             f"this model has about {n} coordinates: building it needs at least about {need / 2**30:.2f} GiB "
             f"({BUILD_BYTES_PER_COORDINATE / 1e3:g} kB per coordinate) and {have / 2**30:.2f} GiB are available; "
             f"use a mesh of at most about {int(have / BUILD_BYTES_PER_COORDINATE)} coordinates")
-    import os
     ranks = max(int(os.environ.get(k, "1") or 1) for k in ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "MPI_LOCALNRANKS"))
     if ranks == 1 and any(_sparse(s.element) for s in model.element_sets):
         message = solve_memory_message(n, have)

@@ -368,7 +368,10 @@ def test_a_constant_load_in_time_equals_the_same_dead_load():
 
 
 @pytest.mark.parametrize("case", ["slider_crank", "top", "torque", "torque_3d"])
+@pytest.mark.equivalence
 def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monkeypatch):
+    """Equivalence: the C loop and assembly against the numpy path (its own assembly and LAPACK/SuperLU),
+    not that either is correct (the Exudyn, analytic and energy tests are)."""
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
 
     def run():
@@ -412,7 +415,9 @@ def test_the_c_assembly_takes_the_numpy_paths_iterations_and_results(case, monke
 
 
 @pytest.mark.parametrize("n", [4, 16])  # 4: a dense LU; 16: the band LU after reverse Cuthill–McKee
+@pytest.mark.equivalence
 def test_the_c_time_loop_takes_the_shared_loops_iterations_and_results(n, monkeypatch):
+    """Equivalence: the C time loop against runtime/solvers/dynamic.py's loop on the same primitives."""
     from ancfgen.examples import slider_crank
     from ancfgen.runtime.engines.multipliers import MultiplierEngine
     from ancfgen.runtime.engines.saddle import LAPACK_BAND, LAPACK_DENSE
